@@ -1,0 +1,25 @@
+//! `sph-core`: smoothed particle hydrodynamics for elastic-plastic solids under high-speed
+//! impact, with a tensor smoothing length, consistency-restored gradients and variational
+//! (energy-conserving) forces (Cherepanov & Gerasimov; see `ARCHITECTURE.md` for the map from
+//! modules to the paper's equations).
+//!
+//! All code is generic over the spatial dimension `D` (1, 2 or 3) through nalgebra's fixed-size
+//! types; the inner loops are monomorphised over `D` and the kernel shape.
+
+pub mod domain;
+pub mod kernel;
+pub mod linalg;
+pub mod neighbours;
+pub mod operator;
+pub mod particles;
+pub mod sfc;
+pub mod smoothing;
+pub mod testsets;
+
+pub use domain::Domain;
+pub use kernel::{CubicSpline, KernelShape};
+pub use linalg::{Mat, Vect};
+pub use neighbours::NeighbourList;
+pub use operator::{CorrectedOperator, Correction, OperatorConfig};
+pub use particles::Particles;
+pub use smoothing::SmoothingModel;
