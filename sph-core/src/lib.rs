@@ -6,13 +6,16 @@
 //! All code is generic over the spatial dimension `D` (1, 2 or 3) through nalgebra's fixed-size
 //! types; the inner loops are monomorphised over `D` and the kernel shape.
 
+pub mod diagnostics;
 pub mod domain;
 pub mod kernel;
 pub mod linalg;
+pub mod material;
 pub mod neighbours;
 pub mod operator;
 pub mod particles;
 pub mod sfc;
+pub mod solver;
 pub mod smoothing;
 pub mod testsets;
 
