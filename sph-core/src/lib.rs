@@ -6,6 +6,7 @@
 //! All code is generic over the spatial dimension `D` (1, 2 or 3) through nalgebra's fixed-size
 //! types; the inner loops are monomorphised over `D` and the kernel shape.
 
+pub mod contact;
 pub mod diagnostics;
 pub mod domain;
 pub mod kernel;

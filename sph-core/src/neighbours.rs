@@ -126,6 +126,12 @@ impl NeighbourList {
         self.build_transpose();
     }
 
+    /// Rebuild the transposed lists from `offsets` and `j` (after editing the gather lists,
+    /// e.g. filtering them by body).
+    pub fn rebuild_transpose(&mut self) {
+        self.build_transpose();
+    }
+
     /// Counting sort of the pairs by neighbour index: within each `n`, owners ascend.
     fn build_transpose(&mut self) {
         let n = self.len();

@@ -21,6 +21,7 @@ use nalgebra::Matrix3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::contact::{self, Wall};
 use crate::diagnostics::{cross3, pad3, Diagnostics, FailureCause, SimulationError};
 use crate::domain::Domain;
 use crate::kernel::{CubicSpline, TensorKernel};
@@ -88,6 +89,8 @@ pub struct SolverConfig {
     pub resort_every: u64,
     /// The run stops if `dt` falls below this fraction of the first step.
     pub dt_floor_fraction: f64,
+    /// Penalty scale `kappa` of separable contact and rigid walls (see `contact`).
+    pub contact_penalty: f64,
 }
 
 impl Default for SolverConfig {
@@ -102,6 +105,7 @@ impl Default for SolverConfig {
             contact: ContactMode::Continuum,
             resort_every: 50,
             dt_floor_fraction: 1e-4,
+            contact_penalty: 1.0,
         }
     }
 }
@@ -171,6 +175,10 @@ pub struct Stages {
     pub smoothing_evolution: bool,
     /// Some particles have prescribed velocities.
     pub prescribed: bool,
+    /// Separable contact between two or more bodies.
+    pub contact: bool,
+    /// Rigid walls.
+    pub walls: bool,
 }
 
 /// The solver: state, configuration, and the per-step work arrays.
@@ -215,6 +223,16 @@ pub struct Solver<const D: usize> {
     /// The state before the last step (written out when a step fails).
     pub last_good: Option<State<D>>,
     keep_last_good: bool,
+    /// Rigid walls.
+    pub walls: Vec<Wall<D>>,
+    /// Unfiltered gather lists (separable contact only).
+    full_nl: NeighbourList,
+    contact_pairs: Vec<(u32, u32)>,
+    spacing: Vec<f64>,
+    stiffness: Vec<f64>,
+    f_ext: Vec<Vect<D>>,
+    /// Potential energy stored in the contact and wall penalties.
+    pub penalty_energy: f64,
 }
 
 impl<const D: usize> Solver<D> {
@@ -243,12 +261,15 @@ impl<const D: usize> Solver<D> {
         if state.prescribed.len() != n {
             state.prescribed = vec![None; n];
         }
+        let multi_body = state.particles.body.iter().any(|&b| b != state.particles.body[0]);
         let stages = Stages {
             strength,
             plasticity,
             viscosity: config.viscosity.is_some(),
             smoothing_evolution: !matches!(config.smoothing, SmoothingModel::ConstantScalar),
             prescribed: state.prescribed.iter().any(|p| p.is_some()),
+            contact: multi_body && config.contact == ContactMode::Separable,
+            walls: false,
         };
         let perm = crate::sfc::morton_order(&state.particles.x);
         state.permute(&perm);
@@ -280,6 +301,13 @@ impl<const D: usize> Solver<D> {
             limited_total: 0,
             last_good: None,
             keep_last_good: true,
+            walls: Vec::new(),
+            full_nl: NeighbourList::default(),
+            contact_pairs: Vec::new(),
+            spacing: Vec::new(),
+            stiffness: Vec::new(),
+            f_ext: Vec::new(),
+            penalty_energy: 0.0,
         };
         // Prescribed particles move with their prescribed velocity from the start.
         for (v, p) in solver.state.particles.v.iter_mut().zip(&solver.state.prescribed) {
@@ -295,6 +323,21 @@ impl<const D: usize> Solver<D> {
         let l0 = solver.l_cur.clone();
         solver.compute_forces(&l0)?;
         Ok(solver)
+    }
+
+    /// Add rigid frictionless walls (normals are normalised) and recompute the forces.
+    pub fn with_walls(mut self, walls: Vec<Wall<D>>) -> Result<Self, SimulationError> {
+        self.walls = walls
+            .into_iter()
+            .map(|w| Wall {
+                point: w.point,
+                normal: w.normal.normalize(),
+            })
+            .collect();
+        self.stages.walls = !self.walls.is_empty();
+        let l = self.l_cur.clone();
+        self.compute_forces(&l)?;
+        Ok(self)
     }
 
     /// Do not keep a copy of the state before each step (saves a copy per step).
@@ -335,9 +378,24 @@ impl<const D: usize> Solver<D> {
                 *rad = smoothing::search_radius(&p.g[i]);
                 *vol = p.m[i] / p.rho[i];
             });
-        let mut nl = std::mem::take(&mut self.op.nl);
-        nl.rebuild(&p.x, &self.metric, &self.radius, &self.domain);
-        self.op.nl = nl;
+        if self.stages.contact {
+            self.full_nl
+                .rebuild(&p.x, &self.metric, &self.radius, &self.domain);
+            contact::same_body_lists(&self.full_nl, &p.body, &mut self.op.nl);
+            let spacing: Vec<f64> = self.vol.iter().map(|v| v.powf(1.0 / D as f64)).collect();
+            contact::contact_pairs(
+                &self.full_nl,
+                &p.x,
+                &p.body,
+                &spacing,
+                &self.domain,
+                &mut self.contact_pairs,
+            );
+        } else {
+            let mut nl = std::mem::take(&mut self.op.nl);
+            nl.rebuild(&p.x, &self.metric, &self.radius, &self.domain);
+            self.op.nl = nl;
+        }
         self.op.rebuild(&p.x, &self.vol, &self.kernels, &k, &self.domain);
         self.fallbacks_total += self.op.fallbacks.total() as u64;
     }
@@ -400,7 +458,46 @@ impl<const D: usize> Solver<D> {
         }
         self.op.apply_transpose(&self.sv, &mut self.force);
         self.force.par_iter_mut().for_each(|f| *f = -*f);
+        if self.stages.contact || self.stages.walls {
+            self.add_penalties();
+        }
         Ok(())
+    }
+
+    /// Contact and wall penalty forces (see `contact`), kept in `f_ext` for the work
+    /// booking and added to `force`.
+    fn add_penalties(&mut self) {
+        let n = self.len();
+        let p = &self.state.particles;
+        self.spacing.resize(n, 0.0);
+        self.stiffness.resize(n, 0.0);
+        for i in 0..n {
+            let l = (p.m[i] / p.rho[i]).powf(1.0 / D as f64);
+            self.spacing[i] = l;
+            let c = self.sound_speed(i);
+            self.stiffness[i] = contact::stiffness::<D>(self.config.contact_penalty, p.rho[i], c, l);
+        }
+        self.f_ext.clear();
+        self.f_ext.resize(n, Vect::<D>::zeros());
+        let mut e = 0.0;
+        if self.stages.contact {
+            e += contact::add_pair_penalty(
+                &self.contact_pairs,
+                &p.x,
+                &self.spacing,
+                &self.stiffness,
+                &self.domain,
+                &mut self.f_ext,
+            );
+        }
+        if self.stages.walls {
+            e +=
+                contact::add_wall_penalty(&self.walls, &p.x, &self.spacing, &self.stiffness, &mut self.f_ext);
+        }
+        self.penalty_energy = e;
+        for (f, fe) in self.force.iter_mut().zip(&self.f_ext) {
+            *f += fe;
+        }
     }
 
     fn fail(&self, i: usize, cause: FailureCause) -> SimulationError {
@@ -436,21 +533,33 @@ impl<const D: usize> Solver<D> {
         let p = &mut self.state.particles;
         let pres = &self.state.prescribed;
         let force = &self.force;
+        // Work of the penalty forces on free particles, (dt/2) v_bar . F_ext with
+        // v_bar = v + (dt/4) F/m, booked before the kick.
+        let mut w_ext = 0.0;
+        if self.stages.contact || self.stages.walls {
+            for i in 0..p.len() {
+                if pres[i].is_none() && self.f_ext[i] != Vect::<D>::zeros() {
+                    let vbar = p.v[i] + force[i] * (0.25 * dt / p.m[i]);
+                    w_ext += 0.5 * dt * vbar.dot(&self.f_ext[i]);
+                }
+            }
+        }
         p.v.par_iter_mut().zip(&p.m).enumerate().for_each(|(i, (v, m))| {
             if pres[i].is_none() {
                 *v += force[i] * (0.5 * dt / m);
             }
         });
         if self.stages.prescribed {
-            let mut w = 0.0;
+            let mut w = w_ext;
             for i in 0..p.len() {
                 if pres[i].is_some() {
-                    w -= 0.5 * dt * p.v[i].dot(&force[i]);
+                    let fe = self.f_ext.get(i).copied().unwrap_or_else(Vect::<D>::zeros);
+                    w -= 0.5 * dt * p.v[i].dot(&(force[i] - fe));
                 }
             }
             w
         } else {
-            0.0
+            w_ext
         }
     }
 
@@ -511,6 +620,9 @@ impl<const D: usize> Solver<D> {
             self.state.permute(&perm);
             crate::sfc::apply_permutation(&mut l_half, &perm);
             crate::sfc::apply_permutation(&mut self.had_neighbours, &perm);
+            if !self.f_ext.is_empty() {
+                crate::sfc::apply_permutation(&mut self.f_ext, &perm);
+            }
         }
         self.rebuild_operator();
         self.compute_forces(&l_half)?;
@@ -664,6 +776,7 @@ impl<const D: usize> Solver<D> {
             fallbacks_total: self.fallbacks_total,
             limited_total: self.limited_total,
             boundary_work: self.state.boundary_work,
+            penalty_energy: self.penalty_energy,
             ..Default::default()
         };
         let mut nsum = 0usize;
@@ -802,5 +915,112 @@ mod tests {
         };
         let (e, _, _) = energy_run::<2>(10, material::paper_steel_elastic(), cfg, 60);
         assert!(e > 1e-8, "explicit update should not conserve to round-off: {e}");
+    }
+
+    /// Two elastic blocks approaching each other, or a block and a wall.
+    fn two_blocks(mode: ContactMode, speed: f64, gap_cells: f64) -> Solver<2> {
+        let dx = 1e-3;
+        let mat = material::paper_steel_elastic();
+        let mut p = Particles::<2>::new();
+        for b in 0..2u32 {
+            for i in 0..8 {
+                for j in 0..8 {
+                    let x0 = if b == 0 { 0.0 } else { (8.0 + gap_cells) * dx };
+                    let x = Vect::<2>::new(x0 + (i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
+                    let v = Vect::<2>::new(if b == 0 { speed } else { -speed }, 0.0);
+                    p.push(x, v, mat.rho0 * dx * dx, mat.rho0, 1.3 * dx, b, 0);
+                }
+            }
+        }
+        let n = p.len();
+        let cfg = SolverConfig {
+            contact: mode,
+            smoothing: SmoothingModel::ConstantScalar,
+            ..Default::default()
+        };
+        Solver::new(State::new(p, vec![None; n]), vec![mat], Domain::open(), cfg).unwrap()
+    }
+
+    #[test]
+    fn separable_bodies_rebound_and_the_budget_closes() {
+        let mut s = two_blocks(ContactMode::Separable, 50.0, 0.2);
+        assert!(s.stages.contact);
+        let d0 = s.diagnostics();
+        let mut max_err: f64 = 0.0;
+        for _ in 0..1500 {
+            s.step().unwrap();
+            let d = s.diagnostics();
+            max_err = max_err.max((d.total - d0.total).abs() / d0.kinetic);
+        }
+        // Body 0 moves left again after the collision.
+        let p = &s.state.particles;
+        let mom0: f64 = (0..p.len())
+            .filter(|&i| p.body[i] == 0)
+            .map(|i| p.m[i] * p.v[i][0])
+            .sum();
+        eprintln!("separable: body-0 momentum {mom0:.3e}, budget error {max_err:.2e}");
+        assert!(mom0 < 0.0, "no rebound: body-0 momentum {mom0}");
+        assert!(max_err < 1e-10, "budget error {max_err}");
+        // Continuum coupling sticks: same setup, bodies start in contact.
+        let c = two_blocks(ContactMode::Continuum, 50.0, 0.0);
+        assert!(!c.stages.contact);
+    }
+
+    #[test]
+    fn rigid_wall_reflects_a_block_and_books_its_work() {
+        let dx = 1e-3;
+        let mat = material::paper_steel_elastic();
+        let mut p = Particles::<2>::new();
+        for i in 0..8 {
+            for j in 0..8 {
+                let x = Vect::<2>::new((i as f64 + 0.5) * dx, (j as f64 + 0.6) * dx);
+                p.push(
+                    x,
+                    Vect::<2>::new(0.0, -30.0),
+                    mat.rho0 * dx * dx,
+                    mat.rho0,
+                    1.3 * dx,
+                    0,
+                    0,
+                );
+            }
+        }
+        let n = p.len();
+        let cfg = SolverConfig {
+            smoothing: SmoothingModel::Tensor,
+            ..Default::default()
+        };
+        let wall = Wall {
+            point: Vect::<2>::zeros(),
+            normal: Vect::<2>::new(0.0, 2.0),
+        };
+        let mut s = Solver::new(State::new(p, vec![None; n]), vec![mat], Domain::open(), cfg)
+            .unwrap()
+            .with_walls(vec![wall])
+            .unwrap();
+        let d0 = s.diagnostics();
+        let mut max_err: f64 = 0.0;
+        let mut min_y = f64::INFINITY;
+        for _ in 0..1500 {
+            s.step().unwrap();
+            let d = s.diagnostics();
+            max_err = max_err.max((d.total - d0.total).abs() / d0.kinetic);
+            min_y = s.state.particles.x.iter().map(|x| x[1]).fold(min_y, f64::min);
+        }
+        let d = s.diagnostics();
+        eprintln!(
+            "wall: vy momentum {:.3e}, min y {min_y:.3e}, budget {max_err:.2e}",
+            d.momentum[1]
+        );
+        assert!(d.momentum[1] > 0.0, "block did not bounce");
+        assert!(min_y > -0.5 * dx, "particles went through the wall: {min_y}");
+        assert!(max_err < 1e-10);
+        // Physical energy (with the penalty's stored energy) is conserved to O(dt^2).
+        let phys = d.kinetic + d.internal + d.penalty_energy;
+        assert!(
+            (phys - d0.kinetic).abs() / d0.kinetic < 0.05,
+            "{phys} vs {}",
+            d0.kinetic
+        );
     }
 }
