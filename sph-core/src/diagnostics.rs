@@ -23,6 +23,8 @@ pub struct Diagnostics {
     pub total: f64,
     /// Potential energy stored in contact and wall penalties (part of the boundary work).
     pub penalty_energy: f64,
+    /// Energy stored in the hourglass control (part of the internal energy).
+    pub hourglass_energy: f64,
     /// Linear momentum `sum m v` (padded to 3 components).
     pub momentum: [f64; 3],
     /// Angular momentum `sum m x x v` about the origin (3 components; 2D: only z).

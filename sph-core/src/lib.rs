@@ -9,6 +9,7 @@
 pub mod contact;
 pub mod diagnostics;
 pub mod domain;
+pub mod hourglass;
 pub mod kernel;
 pub mod linalg;
 pub mod material;

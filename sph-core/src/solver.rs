@@ -24,6 +24,7 @@ use serde::{Deserialize, Serialize};
 use crate::contact::{self, Wall};
 use crate::diagnostics::{cross3, pad3, Diagnostics, FailureCause, SimulationError};
 use crate::domain::Domain;
+use crate::hourglass::HourglassControl;
 use crate::kernel::{CubicSpline, TensorKernel};
 use crate::linalg::{self, Mat, Vect};
 use crate::material::{Material, PlasticState, Strength};
@@ -91,6 +92,8 @@ pub struct SolverConfig {
     pub dt_floor_fraction: f64,
     /// Penalty scale `kappa` of separable contact and rigid walls (see `contact`).
     pub contact_penalty: f64,
+    /// Hourglass control coefficient `alpha` (see `hourglass`); `None`: off.
+    pub hourglass: Option<f64>,
 }
 
 impl Default for SolverConfig {
@@ -106,6 +109,7 @@ impl Default for SolverConfig {
             resort_every: 50,
             dt_floor_fraction: 1e-4,
             contact_penalty: 1.0,
+            hourglass: None,
         }
     }
 }
@@ -179,6 +183,8 @@ pub struct Stages {
     pub contact: bool,
     /// Rigid walls.
     pub walls: bool,
+    /// Hourglass control.
+    pub hourglass: bool,
 }
 
 /// The solver: state, configuration, and the per-step work arrays.
@@ -233,6 +239,15 @@ pub struct Solver<const D: usize> {
     f_ext: Vec<Vect<D>>,
     /// Potential energy stored in the contact and wall penalties.
     pub penalty_energy: f64,
+    hg: Option<HourglassControl<D>>,
+    /// Current index of each hourglass (reference-order) particle.
+    hg_cur: Vec<usize>,
+    hg_x: Vec<Vect<D>>,
+    hg_f: Vec<Vect<D>>,
+    hg_pa: Vec<f64>,
+    hg_pb: Vec<f64>,
+    /// Energy stored in the hourglass control (part of the internal energy).
+    pub hourglass_energy: f64,
 }
 
 impl<const D: usize> Solver<D> {
@@ -270,6 +285,7 @@ impl<const D: usize> Solver<D> {
             prescribed: state.prescribed.iter().any(|p| p.is_some()),
             contact: multi_body && config.contact == ContactMode::Separable,
             walls: false,
+            hourglass: config.hourglass.is_some(),
         };
         let perm = crate::sfc::morton_order(&state.particles.x);
         state.permute(&perm);
@@ -308,7 +324,43 @@ impl<const D: usize> Solver<D> {
             stiffness: Vec::new(),
             f_ext: Vec::new(),
             penalty_energy: 0.0,
+            hg: None,
+            hg_cur: Vec::new(),
+            hg_x: Vec::new(),
+            hg_f: Vec::new(),
+            hg_pa: Vec::new(),
+            hg_pb: Vec::new(),
+            hourglass_energy: 0.0,
         };
+        if let Some(alpha) = solver.config.hourglass {
+            let p = &solver.state.particles;
+            let modulus: Vec<f64> = p
+                .material
+                .iter()
+                .map(|&m| {
+                    let mat = &solver.materials[m as usize];
+                    let g = mat.strength.shear_modulus();
+                    if g > 0.0 {
+                        g
+                    } else {
+                        mat.eos.reference_bulk_modulus(mat.rho0)
+                    }
+                })
+                .collect();
+            solver.hg = Some(HourglassControl::new(
+                &p.x,
+                &p.volumes(),
+                &p.g,
+                &modulus,
+                &domain,
+                alpha,
+            ));
+            solver.hg_cur = (0..n).collect();
+            solver.hg_x = vec![Vect::<D>::zeros(); n];
+            solver.hg_f = vec![Vect::<D>::zeros(); n];
+            solver.hg_pa = vec![0.0; n];
+            solver.hg_pb = vec![0.0; n];
+        }
         // Prescribed particles move with their prescribed velocity from the start.
         for (v, p) in solver.state.particles.v.iter_mut().zip(&solver.state.prescribed) {
             if let Some(pv) = p {
@@ -458,6 +510,17 @@ impl<const D: usize> Solver<D> {
         }
         self.op.apply_transpose(&self.sv, &mut self.force);
         self.force.par_iter_mut().for_each(|f| *f = -*f);
+        if let Some(hg) = &mut self.hg {
+            let x = &self.state.particles.x;
+            for (h, &c) in self.hg_cur.iter().enumerate() {
+                self.hg_x[h] = x[c];
+                self.hg_f[h] = Vect::<D>::zeros();
+            }
+            self.hourglass_energy = hg.add_forces(&self.hg_x, &self.domain, &mut self.hg_f);
+            for (h, &c) in self.hg_cur.iter().enumerate() {
+                self.force[c] += self.hg_f[h];
+            }
+        }
         if self.stages.contact || self.stages.walls {
             self.add_penalties();
         }
@@ -563,6 +626,29 @@ impl<const D: usize> Solver<D> {
         }
     }
 
+    /// Hourglass power of the current velocities per reference-order particle, into `hg_pa`
+    /// (`out_b = false`) or `hg_pb`.
+    fn hourglass_power(&mut self, out_b: bool) {
+        let Some(hg) = &self.hg else { return };
+        let v = &self.state.particles.v;
+        for (h, &c) in self.hg_cur.iter().enumerate() {
+            self.hg_x[h] = v[c];
+        }
+        let out = if out_b { &mut self.hg_pb } else { &mut self.hg_pa };
+        hg.power(&self.hg_x, out);
+    }
+
+    /// Book the hourglass heating of one half kick: `m du = (dt/2) (P(v) + P(v'))/2`.
+    fn hourglass_heat(&mut self, dt: f64) {
+        if self.hg.is_none() {
+            return;
+        }
+        let p = &self.state.particles;
+        for (h, &c) in self.hg_cur.iter().enumerate() {
+            self.state.u[c] += 0.25 * dt * (self.hg_pa[h] + self.hg_pb[h]) / p.m[c];
+        }
+    }
+
     /// Compatible energy update of one half kick: `u += (dt/2) S : (L_a + L_b)/2 / m`.
     fn energy_half(&mut self, dt: f64, la: &[Mat<D>], lb: &[Mat<D>]) {
         let sv = &self.sv;
@@ -592,6 +678,9 @@ impl<const D: usize> Solver<D> {
         let compatible = self.config.energy_update == EnergyUpdate::Compatible;
 
         // First half kick, with forces at x^n.
+        if compatible {
+            self.hourglass_power(false);
+        }
         let w1 = self.half_kick(dt);
         let v = std::mem::take(&mut self.state.particles.v);
         let mut l_half = std::mem::take(&mut self.l_half);
@@ -601,7 +690,16 @@ impl<const D: usize> Solver<D> {
             let l_cur = std::mem::take(&mut self.l_cur);
             self.energy_half(dt, &l_cur, &l_half);
             self.l_cur = l_cur;
+            self.hourglass_power(true);
+            self.hourglass_heat(dt);
         } else {
+            if self.hg.is_some() {
+                self.hourglass_power(true);
+                let p = &self.state.particles;
+                for (h, &c) in self.hg_cur.iter().enumerate() {
+                    self.state.u[c] += dt * self.hg_pb[h] / p.m[c];
+                }
+            }
             // Explicit: u += dt S^n : L^{n+1/2} / m.
             let sv = &self.sv;
             let m = &self.state.particles.m;
@@ -623,6 +721,15 @@ impl<const D: usize> Solver<D> {
             if !self.f_ext.is_empty() {
                 crate::sfc::apply_permutation(&mut self.f_ext, &perm);
             }
+            if self.hg.is_some() {
+                let mut inv = vec![0usize; perm.len()];
+                for (k, &old) in perm.iter().enumerate() {
+                    inv[old] = k;
+                }
+                for c in self.hg_cur.iter_mut() {
+                    *c = inv[*c];
+                }
+            }
         }
         self.rebuild_operator();
         self.compute_forces(&l_half)?;
@@ -632,6 +739,9 @@ impl<const D: usize> Solver<D> {
         let mut la = std::mem::take(&mut self.l_tmp);
         self.op.velocity_gradient(&v, &mut la);
         self.state.particles.v = v;
+        if compatible {
+            self.hourglass_power(false);
+        }
         let w2 = self.half_kick(dt);
         let v = std::mem::take(&mut self.state.particles.v);
         let mut l_cur = std::mem::take(&mut self.l_cur);
@@ -639,6 +749,8 @@ impl<const D: usize> Solver<D> {
         self.state.particles.v = v;
         if compatible {
             self.energy_half(dt, &la, &l_cur);
+            self.hourglass_power(true);
+            self.hourglass_heat(dt);
         }
         self.state.boundary_work += w1 + w2;
         self.l_cur = l_cur;
@@ -777,6 +889,7 @@ impl<const D: usize> Solver<D> {
             limited_total: self.limited_total,
             boundary_work: self.state.boundary_work,
             penalty_energy: self.penalty_energy,
+            hourglass_energy: self.hourglass_energy,
             ..Default::default()
         };
         let mut nsum = 0usize;
@@ -1022,5 +1135,22 @@ mod tests {
             "{phys} vs {}",
             d0.kinetic
         );
+    }
+
+    #[test]
+    fn hourglass_control_keeps_the_budget_exact() {
+        for d in [2usize, 3] {
+            let cfg = SolverConfig {
+                hourglass: Some(0.1),
+                ..Default::default()
+            };
+            let (e, p, a) = if d == 2 {
+                energy_run::<2>(10, material::paper_steel(), cfg, 80)
+            } else {
+                energy_run::<3>(6, material::paper_steel(), cfg, 40)
+            };
+            eprintln!("hourglass {d}D: energy {e:.2e} momentum {p:.2e} angular {a:.2e}");
+            assert!(e < 1e-10 && p < 1e-12 && a < 1e-10, "{e} {p} {a}");
+        }
     }
 }

@@ -1,0 +1,261 @@
+//! Hourglass control: a conservative stabilisation of the spurious zero-energy modes of the
+//! particle-collocated corrected gradient (DESIGN §6), after Ganzenmüller (2015), in a form
+//! that keeps the energy budget exact.
+//!
+//! Over the reference configuration `X` (the particles when the run starts) with fixed gather
+//! lists and `fpm` weights `V_j g0_ij`, the deformation gradient is
+//! `F_i = sum_j (x_j - x_i) (V_j g0_ij)^T` (exact for any affine motion), and the mismatch of
+//! each reference pair is `e_ij = (x_j - x_i) - F_i (X_j - X_i)`: zero for every affine
+//! (linear) deformation, rigid rotations included, non-zero for the odd-even patterns that the
+//! corrected gradient does not see. The stabilisation is the energy
+//!
+//! ```text
+//! E_hg = 1/2 sum_i sum_j kappa_ij |e_ij|^2,   kappa_ij = alpha M_i V_i (V_j W0_ij) / |X_ij|^2
+//! ```
+//!
+//! (`alpha` the coefficient, `M_i` the shear modulus, or the bulk modulus for a fluid, `W0` the
+//! uncorrected kernel at reference), and its force is the exact gradient
+//! `F_n = -dE_hg/dx_n = a_n - sum_{i : n in N0(i)} [kappa_in e_in - B_i (V_n g0_in)]` with
+//! `a_i = sum_j kappa_ij e_ij`, `B_i = sum_j kappa_ij e_ij X_ij^T`. It conserves linear and
+//! angular momentum (`E_hg` is invariant under translations and rotations) and vanishes on
+//! linear fields. Its power `-v . F = sum_i P_i(v)`, `P_i = sum_j kappa_ij e_ij . e_dot_ij(v)`,
+//! is booked per particle into the internal energy by the compatible update, so the stored
+//! hourglass energy is part of `u` and kinetic plus internal energy stays exact.
+
+use rayon::prelude::*;
+
+use crate::domain::Domain;
+use crate::kernel::{CubicSpline, TensorKernel};
+use crate::linalg::{Mat, Vect};
+use crate::neighbours::NeighbourList;
+use crate::operator::{CorrectedOperator, Correction, OperatorConfig};
+
+/// The reference-configuration data and work arrays of the hourglass control.
+#[derive(Clone, Debug)]
+pub struct HourglassControl<const D: usize> {
+    /// The coefficient `alpha`.
+    pub coefficient: f64,
+    nl: NeighbourList,
+    gv0: Vec<Vect<D>>,
+    xref: Vec<Vect<D>>,
+    kappa: Vec<f64>,
+    e: Vec<Vect<D>>,
+    a: Vec<Vect<D>>,
+    b: Vec<Mat<D>>,
+}
+
+impl<const D: usize> HourglassControl<D> {
+    /// Set up over reference positions `x`, volumes `vol`, smoothing tensors `g` and moduli
+    /// `modulus` (per particle), with coefficient `alpha`.
+    pub fn new(
+        x: &[Vect<D>],
+        vol: &[f64],
+        g: &[Mat<D>],
+        modulus: &[f64],
+        domain: &Domain<D>,
+        alpha: f64,
+    ) -> Self {
+        let op = crate::operator::build_from_tensors(
+            x,
+            vol,
+            g,
+            domain,
+            OperatorConfig {
+                correction: Correction::Fpm,
+                ..Default::default()
+            },
+        );
+        let CorrectedOperator { nl, gv, .. } = op;
+        let k = CubicSpline;
+        let mut xref = Vec::with_capacity(nl.pairs());
+        let mut kappa = Vec::with_capacity(nl.pairs());
+        for i in 0..nl.len() {
+            let tk = TensorKernel::new(&k, &g[i]);
+            for &j in nl.of(i) {
+                let j = j as usize;
+                let d = domain.delta(&x[i], &x[j]);
+                xref.push(d);
+                let r2 = d.norm_squared();
+                kappa.push(if r2 > 0.0 {
+                    alpha * modulus[i] * vol[i] * vol[j] * tk.w(&k, &d) / r2
+                } else {
+                    0.0
+                });
+            }
+        }
+        let n = nl.len();
+        let np = nl.pairs();
+        Self {
+            coefficient: alpha,
+            nl,
+            gv0: gv,
+            xref,
+            kappa,
+            e: vec![Vect::<D>::zeros(); np],
+            a: vec![Vect::<D>::zeros(); n],
+            b: vec![Mat::<D>::zeros(); n],
+        }
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.nl.len()
+    }
+
+    /// True if empty.
+    pub fn is_empty(&self) -> bool {
+        self.nl.is_empty()
+    }
+
+    /// Compute the mismatches `e_ij` at positions `x` (reference order) and add the
+    /// stabilisation forces to `force`. Returns the stored energy `E_hg`.
+    pub fn add_forces(&mut self, x: &[Vect<D>], domain: &Domain<D>, force: &mut [Vect<D>]) -> f64 {
+        let nl = &self.nl;
+        let gv0 = &self.gv0;
+        let xref = &self.xref;
+        let kappa = &self.kappa;
+        // Per particle: F_i, then e_ij, a_i, B_i (writes only i's own pair slots).
+        let mut e = std::mem::take(&mut self.e);
+        let energy: f64 = {
+            let mut slices: Vec<&mut [Vect<D>]> = Vec::with_capacity(nl.len());
+            let mut rest: &mut [Vect<D>] = &mut e;
+            for i in 0..nl.len() {
+                let (s, r) = std::mem::take(&mut rest).split_at_mut(nl.count(i));
+                slices.push(s);
+                rest = r;
+            }
+            slices
+                .into_par_iter()
+                .zip(self.a.par_iter_mut())
+                .zip(self.b.par_iter_mut())
+                .enumerate()
+                .map(|(i, ((es, a), b))| {
+                    let off = nl.offsets[i];
+                    let js = nl.of(i);
+                    let mut f = Mat::<D>::zeros();
+                    for (k, &j) in js.iter().enumerate() {
+                        let d = domain.delta(&x[i], &x[j as usize]);
+                        f.ger(1.0, &d, &gv0[off + k], 1.0);
+                    }
+                    let mut ai = Vect::<D>::zeros();
+                    let mut bi = Mat::<D>::zeros();
+                    let mut en = 0.0;
+                    for (k, &j) in js.iter().enumerate() {
+                        let p = off + k;
+                        let d = domain.delta(&x[i], &x[j as usize]);
+                        let eij = d - f * xref[p];
+                        es[k] = eij;
+                        let ke = eij * kappa[p];
+                        ai += ke;
+                        bi.ger(1.0, &ke, &xref[p], 1.0);
+                        en += 0.5 * kappa[p] * eij.norm_squared();
+                    }
+                    *a = ai;
+                    *b = bi;
+                    en
+                })
+                .sum()
+        };
+        self.e = e;
+        let (e, a, b) = (&self.e, &self.a, &self.b);
+        force.par_iter_mut().enumerate().for_each(|(n, fo)| {
+            let mut acc = a[n];
+            for t in nl.t_offsets[n]..nl.t_offsets[n + 1] {
+                let p = nl.t_pair[t] as usize;
+                let i = nl.t_owner[t] as usize;
+                acc -= e[p] * kappa[p];
+                acc += b[i] * gv0[p];
+            }
+            *fo += acc;
+        });
+        energy
+    }
+
+    /// Per-particle power `P_i(v) = sum_j kappa_ij e_ij . (v_j - v_i - Lref_i X_ij)` with the
+    /// mismatches of the last `add_forces`; `sum_i P_i = -sum_n v_n . F_n`.
+    pub fn power(&self, v: &[Vect<D>], out: &mut [f64]) {
+        let nl = &self.nl;
+        out.par_iter_mut().enumerate().for_each(|(i, o)| {
+            let off = nl.offsets[i];
+            let js = nl.of(i);
+            let mut l = Mat::<D>::zeros();
+            for (k, &j) in js.iter().enumerate() {
+                l.ger(1.0, &v[j as usize], &self.gv0[off + k], 1.0);
+            }
+            let mut s = 0.0;
+            for (k, &j) in js.iter().enumerate() {
+                let p = off + k;
+                let edot = v[j as usize] - v[i] - l * self.xref[p];
+                s += self.kappa[p] * self.e[p].dot(&edot);
+            }
+            *o = s;
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testsets::{box_set, Distribution};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn vanishes_on_affine_motion_and_is_the_gradient_of_its_energy() {
+        let set = box_set::<2>(10, 1.3, Distribution::Jittered(0.2), 3);
+        let n = set.x.len();
+        let modulus = vec![1.0; n];
+        let d = Domain::open();
+        let mut hg = HourglassControl::new(&set.x, &set.vol, &set.g, &modulus, &d, 0.1);
+        // Affine: rotation + stretch + translation.
+        let a = Mat::<2>::new(1.1 * 0.8, -0.6, 0.6, 0.9 * 0.8);
+        let x: Vec<Vect<2>> = set.x.iter().map(|p| a * p + Vect::<2>::new(0.3, -0.2)).collect();
+        let mut f = vec![Vect::<2>::zeros(); n];
+        let e = hg.add_forces(&x, &d, &mut f);
+        assert!(e < 1e-28, "energy on affine motion {e}");
+        assert!(f.iter().all(|v| v.norm() < 1e-12));
+        // Random perturbation: force = -dE/dx by central differences; momenta conserved.
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let x: Vec<Vect<2>> = set
+            .x
+            .iter()
+            .map(|p| p + Vect::<2>::from_fn(|_, _| rng.random_range(-0.02..0.02)))
+            .collect();
+        let mut f = vec![Vect::<2>::zeros(); n];
+        hg.add_forces(&x, &d, &mut f);
+        let fsum: Vect<2> = f.iter().sum();
+        let fscale: f64 = f.iter().map(|v| v.norm()).sum();
+        assert!(fsum.norm() < 1e-12 * fscale);
+        let torque: f64 = x.iter().zip(&f).map(|(p, q)| p[0] * q[1] - p[1] * q[0]).sum();
+        assert!(torque.abs() < 1e-12 * fscale);
+        for &(pi, c) in &[(5usize, 0usize), (37, 1), (64, 0)] {
+            let h = 1e-7;
+            let mut xp = x.clone();
+            xp[pi][c] += h;
+            let mut xm = x.clone();
+            xm[pi][c] -= h;
+            let mut dummy = vec![Vect::<2>::zeros(); n];
+            let ep = hg.add_forces(&xp, &d, &mut dummy);
+            let em = hg.add_forces(&xm, &d, &mut dummy);
+            let fd = -(ep - em) / (2.0 * h);
+            assert!(
+                (fd - f[pi][c]).abs() < 1e-6 * fscale / n as f64,
+                "{fd} vs {}",
+                f[pi][c]
+            );
+        }
+        // Power identity: sum P(v) = -sum v . F.
+        hg.add_forces(&x, &d, &mut f.clone());
+        let v: Vec<Vect<2>> = (0..n)
+            .map(|_| Vect::<2>::from_fn(|_, _| rng.random_range(-1.0..1.0)))
+            .collect();
+        let mut pw = vec![0.0; n];
+        hg.power(&v, &mut pw);
+        let lhs: f64 = pw.iter().sum();
+        let rhs: f64 = -v.iter().zip(&f).map(|(a, b)| a.dot(b)).sum::<f64>();
+        assert!(
+            (lhs - rhs).abs() < 1e-12 * (lhs.abs() + rhs.abs()),
+            "{lhs} vs {rhs}"
+        );
+    }
+}
