@@ -13,6 +13,7 @@ pub mod hourglass;
 pub mod kernel;
 pub mod linalg;
 pub mod material;
+pub mod metrics;
 pub mod neighbours;
 pub mod operator;
 pub mod particles;
