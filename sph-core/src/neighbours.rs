@@ -4,10 +4,16 @@
 //! included, in increasing order of `j`. The *transposed* lists (for each `n`, every `i` whose
 //! support holds `n`) are what the adjoint force (`operator::apply_transpose`) sums over.
 //!
-//! A cell-linked list (counting sort into cells, O(N) build) serves the queries; the cell size
-//! is a high quantile of the search radii, and a particle with a longer support visits more
-//! cells, so a few very anisotropic kernels do not coarsen the grid for all. Work is split into
-//! fixed-size chunks of particles, so the result is independent of the number of threads.
+//! A cell-linked list (counting sort into cells, O(N) build) serves the queries. Cells are
+//! numbered with axis 0 fastest, so each row of cells along axis 0 is one contiguous run of
+//! particles (positions copied into that order, by axis). A query walks the rows crossing
+//! the bounding box of its support ellipsoid, trims each row to the ellipsoid's chord
+//! (a conservative bound from the ellipsoid's Schur complement), and tests the candidates of
+//! each row in one vectorisable pass. Cell edges are fixed fractions of a high quantile of
+//! the search radii (short along axis 0, where a row costs nothing extra, long across), so a
+//! few very anisotropic kernels do not coarsen the grid for all. Work is split into fixed-size
+//! chunks of particles and the transpose into fixed owner bands, so the result is independent
+//! of the number of threads.
 
 use rayon::prelude::*;
 
@@ -86,8 +92,8 @@ impl NeighbourList {
         assert_eq!(metric.len(), n);
         assert_eq!(radius.len(), n);
         self.offsets.clear();
-        self.j.clear();
         if n == 0 {
+            self.j.clear();
             self.offsets.push(0);
             self.t_offsets.clear();
             self.t_offsets.push(0);
@@ -103,26 +109,39 @@ impl NeighbourList {
                 let hi = (lo + CHUNK).min(n);
                 let mut counts = Vec::with_capacity(hi - lo);
                 let mut js = Vec::with_capacity((hi - lo) * 32);
+                let mut sc = Scratch::default();
                 for i in lo..hi {
-                    let start = js.len();
-                    grid.query(i, x, &metric[i], radius[i], domain, &mut js);
-                    js[start..].sort_unstable();
-                    counts.push((js.len() - start) as u32);
+                    let len = grid.query(i, x, &metric[i], domain, &mut sc);
+                    let found = &mut sc.out[..len];
+                    found.sort_unstable();
+                    js.extend_from_slice(found);
+                    counts.push(len as u32);
                 }
                 (counts, js)
             })
             .collect();
         self.offsets.reserve(n + 1);
         self.offsets.push(0);
-        let total: usize = chunks.iter().map(|c| c.1.len()).sum();
-        self.j.reserve(total);
-        for (counts, js) in &chunks {
+        let mut total = 0;
+        for (counts, _) in &chunks {
             for &c in counts {
-                let last = *self.offsets.last().unwrap();
-                self.offsets.push(last + c as usize);
+                total += c as usize;
+                self.offsets.push(total);
             }
-            self.j.extend_from_slice(js);
         }
+        assert!(total <= u32::MAX as usize, "more than 2^32 neighbour pairs");
+        // Copy the chunks into place in parallel (disjoint slices).
+        resize_for_overwrite(&mut self.j, total);
+        let mut rest: &mut [u32] = &mut self.j;
+        let mut parts = Vec::with_capacity(chunks.len());
+        for (_, js) in &chunks {
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(js.len());
+            parts.push((head, js));
+            rest = tail;
+        }
+        parts
+            .into_par_iter()
+            .for_each(|(dst, src)| dst.copy_from_slice(src));
         self.build_transpose();
     }
 
@@ -133,31 +152,68 @@ impl NeighbourList {
     }
 
     /// Counting sort of the pairs by neighbour index: within each `n`, owners ascend.
+    ///
+    /// Parallel and deterministic: the owners are split into `BANDS` fixed bands; each band
+    /// counts its pairs per neighbour, the counts give every band its own run of slots inside
+    /// each neighbour's segment (bands in owner order), and the bands then fill their slots
+    /// concurrently. The result is exactly the sequential counting sort's.
     fn build_transpose(&mut self) {
         let n = self.len();
         let np = self.j.len();
+        assert!(np <= u32::MAX as usize, "more than 2^32 neighbour pairs");
         self.t_offsets.clear();
         self.t_offsets.resize(n + 1, 0);
-        for &j in &self.j {
-            self.t_offsets[j as usize + 1] += 1;
+        resize_for_overwrite(&mut self.t_pair, np);
+        resize_for_overwrite(&mut self.t_owner, np);
+        if n == 0 {
+            return;
         }
-        for k in 0..n {
-            self.t_offsets[k + 1] += self.t_offsets[k];
-        }
-        self.t_pair.clear();
-        self.t_pair.resize(np, 0);
-        self.t_owner.clear();
-        self.t_owner.resize(np, 0);
-        let mut fill: Vec<usize> = self.t_offsets[..n].to_vec();
-        for i in 0..n {
-            for p in self.offsets[i]..self.offsets[i + 1] {
-                let j = self.j[p] as usize;
-                let slot = fill[j];
-                fill[j] += 1;
-                self.t_pair[slot] = p as u32;
-                self.t_owner[slot] = i as u32;
+        let bands = BANDS.min(n);
+        let band = |b: usize| (b * n / bands, (b + 1) * n / bands);
+        let offsets = &self.offsets;
+        let js = &self.j;
+        // Per-band counts of each neighbour index.
+        let mut fill: Vec<Vec<u32>> = (0..bands)
+            .into_par_iter()
+            .map(|b| {
+                let (lo, hi) = band(b);
+                let mut h = vec![0u32; n];
+                for &j in &js[offsets[lo]..offsets[hi]] {
+                    h[j as usize] += 1;
+                }
+                h
+            })
+            .collect();
+        // Exclusive prefix over (neighbour, band): segment starts, and each band's first slot.
+        let mut acc = 0u32;
+        for j in 0..n {
+            self.t_offsets[j] = acc as usize;
+            for f in fill.iter_mut() {
+                let c = f[j];
+                f[j] = acc;
+                acc += c;
             }
         }
+        self.t_offsets[n] = acc as usize;
+        debug_assert_eq!(acc as usize, np);
+        let t_pair = SharedOut::new(&mut self.t_pair);
+        let t_owner = SharedOut::new(&mut self.t_owner);
+        fill.par_iter_mut().enumerate().for_each(|(b, f)| {
+            let (lo, hi) = band(b);
+            for i in lo..hi {
+                for (p, &j) in (offsets[i]..offsets[i + 1]).zip(&js[offsets[i]..offsets[i + 1]]) {
+                    let slot = &mut f[j as usize];
+                    // SAFETY: `*slot` runs over this band's own slots of neighbour `j`
+                    // (`hist` of them, from the exclusive prefix above), disjoint from every
+                    // other band's and below `np`; each slot is written exactly once.
+                    unsafe {
+                        t_pair.write(*slot as usize, p as u32);
+                        t_owner.write(*slot as usize, i as u32);
+                    }
+                    *slot += 1;
+                }
+            }
+        });
     }
 
     /// The reference gather lists by brute force, O(N^2): for tests and checks only.
@@ -177,13 +233,126 @@ impl NeighbourList {
     }
 }
 
+/// Resize `v` to `len` where every element is about to be overwritten: a fresh zeroed
+/// allocation (lazily mapped pages) when it must grow, else a truncation or a zeroed tail.
+fn resize_for_overwrite(v: &mut Vec<u32>, len: usize) {
+    if v.capacity() < len {
+        *v = vec![0; len];
+    } else {
+        v.resize(len, 0);
+    }
+}
+
+/// Owner bands of the parallel transpose (fixed: the result never depends on the thread
+/// count).
+const BANDS: usize = 8;
+
+/// A `u32` output slice written at disjoint indices from several threads.
+#[derive(Clone, Copy)]
+struct SharedOut {
+    ptr: *mut u32,
+    len: usize,
+}
+
+// SAFETY: used only for writes to disjoint indices (see `build_transpose`).
+unsafe impl Send for SharedOut {}
+unsafe impl Sync for SharedOut {}
+
+impl SharedOut {
+    fn new(v: &mut [u32]) -> Self {
+        Self {
+            ptr: v.as_mut_ptr(),
+            len: v.len(),
+        }
+    }
+
+    /// # Safety
+    /// No other thread reads or writes index `k` while the slice is shared.
+    #[inline(always)]
+    unsafe fn write(&self, k: usize, value: u32) {
+        assert!(k < self.len);
+        // SAFETY: in bounds (checked); exclusive per the caller's contract.
+        unsafe { *self.ptr.add(k) = value };
+    }
+}
+
 /// The support predicate `|G r|^2 = r^T G^T G r < 4`, shared by the grid and brute force.
 #[inline(always)]
 pub fn in_support<const D: usize>(d: &Vect<D>, metric: &Mat<D>) -> bool {
-    d.dot(&(metric * d)) < 4.0
+    q2_of(&std::array::from_fn(|k| d[k]), metric) < 4.0
 }
 
+/// `d^T M d` with nalgebra's association (`(M d)_a = (M_a0 d_0 + M_a1 d_1) + M_a2 d_2`,
+/// `d . y = (d_0 y_0 + d_1 y_1) + d_2 y_2`), so that it agrees bit for bit with
+/// `TensorKernel::q2`; written out so the candidate loops compile to straight-line code.
+#[inline(always)]
+fn q2_of<const D: usize>(d: &[f64; D], m: &Mat<D>) -> f64 {
+    match D {
+        1 => d[0] * (m[(0, 0)] * d[0]),
+        2 => {
+            let y0 = m[(0, 0)] * d[0] + m[(0, 1)] * d[1];
+            let y1 = m[(1, 0)] * d[0] + m[(1, 1)] * d[1];
+            d[0] * y0 + d[1] * y1
+        }
+        3 => {
+            let y0 = m[(0, 0)] * d[0] + m[(0, 1)] * d[1] + m[(0, 2)] * d[2];
+            let y1 = m[(1, 0)] * d[0] + m[(1, 1)] * d[1] + m[(1, 2)] * d[2];
+            let y2 = m[(2, 0)] * d[0] + m[(2, 1)] * d[1] + m[(2, 2)] * d[2];
+            d[0] * y0 + d[1] * y1 + d[2] * y2
+        }
+        _ => {
+            let v = Vect::<D>::from_fn(|k, _| d[k]);
+            v.dot(&(m * v))
+        }
+    }
+}
+
+/// `q[k] = d_k^T M d_k` for the candidates `d_k = (pos[a][k] - xi[a])_a` (structure of
+/// arrays: `pos` holds axis `a` at `a * stride..`), in a loop the compiler vectorises.
+#[inline(always)]
+fn q2_batch<const D: usize>(
+    pos: &[f64],
+    stride: usize,
+    from: usize,
+    xi: &[f64; D],
+    m: &Mat<D>,
+    q: &mut [f64],
+) {
+    let len = q.len();
+    let axis = |a: usize| &pos[a * stride + from..a * stride + from + len];
+    match D {
+        2 => {
+            for ((q, &x), &y) in q.iter_mut().zip(axis(0)).zip(axis(1)) {
+                *q = q2_of(&std::array::from_fn(|a| [x, y][a] - xi[a]), m);
+            }
+        }
+        3 => {
+            for (((q, &x), &y), &z) in q.iter_mut().zip(axis(0)).zip(axis(1)).zip(axis(2)) {
+                *q = q2_of(&std::array::from_fn(|a| [x, y, z][a] - xi[a]), m);
+            }
+        }
+        _ => {
+            for (k, q) in q.iter_mut().enumerate() {
+                *q = q2_of(&std::array::from_fn(|a| pos[a * stride + from + k] - xi[a]), m);
+            }
+        }
+    }
+}
+
+/// Cell edge along axis 0 (the contiguous axis of a row of cells), in units of the reference
+/// search radius.
+const AXIAL_CELL: f64 = 0.15;
+/// Cell edge along the other axes, in units of the reference search radius.
+const TRANSVERSE_CELL: f64 = 1.0;
+/// Relative safety margin of the cell bounds (round-off of the support predicate).
+const MARGIN: f64 = 1e-8;
+
 /// A uniform grid of cells over the bounding box (or the periodic interval) of the particles.
+///
+/// Cells are numbered with axis 0 fastest, so a row of cells along axis 0 is one contiguous
+/// run of `sorted`: a query visits, per row of cells crossing the support ellipsoid, a
+/// single slice, trimmed to the ellipsoid's extent on that row. Positions are copied into
+/// cell order so the candidate loop streams through memory.
 struct CellGrid<const D: usize> {
     lo: [f64; D],
     inv_cell: [f64; D],
@@ -194,78 +363,134 @@ struct CellGrid<const D: usize> {
     start: Vec<u32>,
     /// Particle indices grouped by cell.
     sorted: Vec<u32>,
+    /// `x[sorted[k]]` by axis (structure of arrays): axis `a` at `a * n..(a + 1) * n`.
+    pos: Vec<f64>,
+}
+
+/// What a query needs of one particle's support ellipsoid `{d : d^T M d < 4}`.
+struct Support<const D: usize> {
+    /// Half-extent of the bounding box along each axis, `2 sqrt((M^-1)_kk)` (with margin).
+    ext: [f64; D],
+    /// `M_00`, and `M_0k` for the centre of each row's chord.
+    m0: [f64; D],
+    /// Smallest eigenvalue of the Schur complement `M_00 M_tt - m m^T` on the transverse
+    /// axes (zero disables the per-row trimming).
+    lam: f64,
+}
+
+impl<const D: usize> Support<D> {
+    /// `None` if the support is not a bounded ellipsoid (degenerate or non-finite metric).
+    fn new(m: &Mat<D>) -> Option<Self> {
+        let inv = crate::linalg::inverse(m)?;
+        let mut ext = [0.0; D];
+        let mut m0 = [0.0; D];
+        for k in 0..D {
+            let v = inv[(k, k)];
+            if !(v > 0.0 && v.is_finite()) {
+                return None;
+            }
+            ext[k] = 2.0 * v.sqrt() * (1.0 + MARGIN);
+            m0[k] = m[(0, k)];
+        }
+        let m00 = m[(0, 0)];
+        if !(m00 > 0.0 && m00.is_finite()) {
+            return None;
+        }
+        let lam = match D {
+            1 => 0.0,
+            2 => m00 * m[(1, 1)] - m[(0, 1)] * m[(0, 1)],
+            _ => {
+                let s11 = m00 * m[(1, 1)] - m[(0, 1)] * m[(0, 1)];
+                let s22 = m00 * m[(2, 2)] - m[(0, 2)] * m[(0, 2)];
+                let s12 = m00 * m[(1, 2)] - m[(0, 1)] * m[(0, 2)];
+                let h = 0.5 * (s11 - s22);
+                0.5 * (s11 + s22) - (h * h + s12 * s12).sqrt()
+            }
+        };
+        // A lower bound with margin; an indefinite or non-finite value disables trimming.
+        let lam = lam * (1.0 - 1e-6);
+        let lam = if lam > 0.0 && lam.is_finite() { lam } else { 0.0 };
+        Some(Self { ext, m0, lam })
+    }
 }
 
 impl<const D: usize> CellGrid<D> {
     fn new(x: &[Vect<D>], radius: &[f64], domain: &Domain<D>) -> Self {
         let n = x.len();
-        // Cell size: the 90th percentile of the radii (at least the median of a
+        // Reference length: the 90th percentile of the radii (at least the median of a
         // near-uniform set), so a few long supports do not coarsen the grid.
         let mut r: Vec<f64> = radius
             .iter()
             .cloned()
             .filter(|v| v.is_finite() && *v > 0.0)
             .collect();
-        let mut cell = if r.is_empty() {
+        let reference = if r.is_empty() {
             1.0
         } else {
             let k = (r.len() * 9 / 10).min(r.len() - 1);
             *r.select_nth_unstable_by(k, |a, b| a.total_cmp(b)).1
         };
-        let mut lo = [0.0; D];
-        let mut hi = [0.0; D];
-        for k in 0..D {
-            lo[k] = f64::INFINITY;
-            hi[k] = f64::NEG_INFINITY;
-        }
+        let mut lo = [f64::INFINITY; D];
+        let mut hi = [f64::NEG_INFINITY; D];
         for p in x {
-            for k in 0..D {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
+            if p.iter().all(|v| v.is_finite()) {
+                for k in 0..D {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
+                }
             }
         }
         let mut periodic = [false; D];
         for k in 0..D {
+            if lo[k] > hi[k] {
+                (lo[k], hi[k]) = (0.0, 0.0);
+            }
             if let Some((a, b)) = domain.periodic[k] {
                 periodic[k] = true;
                 lo[k] = a;
                 hi[k] = b;
             }
         }
+        let mut cell = [reference * TRANSVERSE_CELL; D];
+        cell[0] = reference * AXIAL_CELL;
         // Keep the number of cells O(N): coarsen if a sparse set would need too many.
         let max_cells = (4 * n).max(64) as f64;
         loop {
-            let total: f64 = (0..D).map(|k| ((hi[k] - lo[k]) / cell).floor() + 1.0).product();
+            let total: f64 = (0..D)
+                .map(|k| ((hi[k] - lo[k]) / cell[k]).floor() + 1.0)
+                .product();
             if total <= max_cells {
                 break;
             }
-            cell *= 1.26;
+            for c in cell.iter_mut() {
+                *c *= 1.26;
+            }
         }
         let mut dims = [1usize; D];
-        let mut cellv = [cell; D];
         let mut inv = [0.0; D];
         for k in 0..D {
             let ext = hi[k] - lo[k];
             if periodic[k] {
                 // Whole cells tile the period exactly.
-                dims[k] = ((ext / cell).floor() as usize).max(1);
-                cellv[k] = ext / dims[k] as f64;
+                dims[k] = ((ext / cell[k]).floor() as usize).max(1);
+                cell[k] = ext / dims[k] as f64;
             } else {
-                dims[k] = ((ext / cell).floor() as usize) + 1;
+                dims[k] = ((ext / cell[k]).floor() as usize) + 1;
             }
-            inv[k] = 1.0 / cellv[k];
+            inv[k] = 1.0 / cell[k];
         }
         let mut grid = Self {
             lo,
             inv_cell: inv,
-            cell: cellv,
+            cell,
             dims,
             periodic,
             start: Vec::new(),
             sorted: Vec::new(),
+            pos: Vec::new(),
         };
         let ncell: usize = dims.iter().product();
-        let cells: Vec<u32> = x.iter().map(|p| grid.flat(&grid.coords(p)) as u32).collect();
+        let cells: Vec<u32> = x.par_iter().map(|p| grid.flat(&grid.coords(p)) as u32).collect();
         let mut start = vec![0u32; ncell + 1];
         for &c in &cells {
             start[c as usize + 1] += 1;
@@ -279,17 +504,31 @@ impl<const D: usize> CellGrid<D> {
             sorted[fill[c as usize] as usize] = i as u32;
             fill[c as usize] += 1;
         }
+        let mut pos = vec![0.0; D * n];
+        pos.par_chunks_mut(n.max(1)).enumerate().for_each(|(a, p)| {
+            for (p, &i) in p.iter_mut().zip(&sorted) {
+                *p = x[i as usize][a];
+            }
+        });
+        grid.pos = pos;
         grid.start = start;
         grid.sorted = sorted;
         grid
     }
 
+    /// Cell coordinates of a position (periodic axes wrapped, open axes clamped).
     #[inline]
     fn coords(&self, p: &Vect<D>) -> [usize; D] {
         let mut c = [0usize; D];
         for k in 0..D {
-            let f = ((p[k] - self.lo[k]) * self.inv_cell[k]).floor();
-            let f = if f.is_finite() { f as i64 } else { 0 };
+            let f = (p[k] - self.lo[k]) * self.inv_cell[k];
+            let f = if !f.is_finite() {
+                0
+            } else if self.periodic[k] {
+                f.rem_euclid(self.dims[k] as f64) as i64
+            } else {
+                floor_i64(f)
+            };
             c[k] = f.clamp(0, self.dims[k] as i64 - 1) as usize;
         }
         c
@@ -304,59 +543,165 @@ impl<const D: usize> CellGrid<D> {
         idx
     }
 
-    /// Append to `out` every `j` in the support of particle `i`.
-    fn query(
-        &self,
-        i: usize,
-        x: &[Vect<D>],
-        metric: &Mat<D>,
-        radius: f64,
-        domain: &Domain<D>,
-        out: &mut Vec<u32>,
-    ) {
-        let xi = &x[i];
-        let c = self.coords(xi);
-        // Cell ranges per axis. One extra cell of margin on open axes covers particles
-        // clamped into the edge cells and rounding at cell faces.
+    /// Position of `p` relative to the grid origin along axis `k`, wrapped into the period
+    /// on periodic axes.
+    #[inline]
+    fn local(&self, p: f64, k: usize) -> f64 {
+        let r = p - self.lo[k];
+        if self.periodic[k] {
+            r.rem_euclid(self.dims[k] as f64 * self.cell[k])
+        } else {
+            r
+        }
+    }
+
+    /// Cell range `[a, b]` (unwrapped on periodic axes) covering `[u - e, u + e]` on axis `k`
+    /// (`u` a local coordinate, `e` finite), and whether it covers the whole periodic axis.
+    #[inline]
+    fn range(&self, u: f64, e: f64, k: usize) -> (i64, i64, bool) {
+        let a = floor_i64((u - e) * self.inv_cell[k]);
+        let b = floor_i64((u + e) * self.inv_cell[k]);
+        let dims = self.dims[k] as i64;
+        if self.periodic[k] {
+            if b.saturating_sub(a) >= dims - 1 {
+                return (0, dims - 1, true);
+            }
+            (a, b, false)
+        } else {
+            (a.clamp(0, dims), b.min(dims - 1), false)
+        }
+    }
+
+    /// Write into `sc.out[..len]` every `j` in the support of particle `i` (unsorted) and
+    /// return `len`.
+    fn query(&self, i: usize, x: &[Vect<D>], metric: &Mat<D>, domain: &Domain<D>, sc: &mut Scratch) -> usize {
+        let xi = x[i];
+        // A non-finite position has no neighbour (not even itself) in the brute-force
+        // predicate either.
+        if !xi.iter().all(|v| v.is_finite()) {
+            return 0;
+        }
+        let mut u = [0.0; D];
+        for k in 0..D {
+            u[k] = self.local(xi[k], k);
+        }
+        let sup = Support::new(metric);
+        // Per-axis cell ranges of the bounding box (the whole axis for an unbounded support).
         let mut lo = [0i64; D];
         let mut hi = [0i64; D];
+        let mut trim = sup.as_ref().is_some_and(|s| s.lam > 0.0);
         for k in 0..D {
-            let reach = (radius * self.inv_cell[k]).ceil() as i64 + 1;
-            let reach = if radius.is_finite() {
-                reach
-            } else {
-                self.dims[k] as i64
+            let (a, b, full) = match &sup {
+                Some(s) => self.range(u[k], s.ext[k], k),
+                None => (0, self.dims[k] as i64 - 1, true),
             };
-            if self.periodic[k] && 2 * reach + 1 >= self.dims[k] as i64 {
-                lo[k] = 0;
-                hi[k] = self.dims[k] as i64 - 1;
-            } else if self.periodic[k] {
-                lo[k] = c[k] as i64 - reach;
-                hi[k] = c[k] as i64 + reach;
-            } else {
-                lo[k] = (c[k] as i64 - reach).max(0);
-                hi[k] = (c[k] as i64 + reach).min(self.dims[k] as i64 - 1);
+            lo[k] = a;
+            hi[k] = b;
+            if full {
+                trim = false;
+            }
+            if a > b {
+                return 0;
             }
         }
-        let _ = self.cell;
-        let mut cur = lo;
-        loop {
-            let mut cc = [0usize; D];
-            for k in 0..D {
-                cc[k] = cur[k].rem_euclid(self.dims[k] as i64) as usize;
-            }
-            let f = self.flat(&cc);
-            for &j in &self.sorted[self.start[f] as usize..self.start[f + 1] as usize] {
-                let d = domain.delta(xi, &x[j as usize]);
-                if in_support(&d, metric) {
-                    out.push(j);
+        // Row trimming data: per transverse axis and cell of its range, over the cell's
+        // interval `[a, b]` of displacements: the squared distance from 0, and the least
+        // and greatest `M_0k d_k`.
+        let mut base = [0usize; D];
+        let (mut inv_m00, mut t0, mut lam, mut e0) = (0.0, 0.0, 0.0, 0.0);
+        if let (true, Some(s)) = (trim, &sup) {
+            sc.rows.clear();
+            for k in 1..D {
+                base[k] = sc.rows.len();
+                let slack = MARGIN * self.cell[k];
+                for c in lo[k]..=hi[k] {
+                    let a = c as f64 * self.cell[k] - u[k] - slack;
+                    let b = (c + 1) as f64 * self.cell[k] - u[k] + slack;
+                    let dk = if a > 0.0 {
+                        a
+                    } else if b < 0.0 {
+                        -b
+                    } else {
+                        0.0
+                    };
+                    let (p, q) = (s.m0[k] * a, s.m0[k] * b);
+                    sc.rows.push([dk * dk, p.min(q), p.max(q)]);
                 }
             }
-            // Odometer increment over the D-dimensional cell range.
-            let mut k = 0;
+            inv_m00 = 1.0 / s.m0[0];
+            t0 = 4.0 * s.m0[0] * (1.0 + MARGIN);
+            lam = s.lam;
+            e0 = s.ext[0];
+        }
+        let slack0 = MARGIN * self.cell[0];
+        let d0 = self.dims[0] as i64;
+        // First the candidate slices of every row (no data-dependent branch waits on the
+        // cell table), then one pass over them.
+        sc.segs.clear();
+        let mut total = 0;
+        // Odometer over the transverse axes 1..D; one row (a slice along axis 0) per step.
+        let mut cur = lo;
+        'rows: loop {
+            // The axis-0 cell range of this row: over the row's transverse box, the distance
+            // from the centre bounds the Schur form (the chord's half-width), the linear
+            // terms bound the chord's centre.
+            let (mut a0, mut b0) = (lo[0], hi[0]);
+            if trim {
+                let (mut dist2, mut cmin, mut cmax) = (0.0, 0.0, 0.0);
+                for k in 1..D {
+                    let e = sc.rows[base[k] + (cur[k] - lo[k]) as usize];
+                    dist2 += e[0];
+                    cmin += e[1];
+                    cmax += e[2];
+                }
+                let t = t0 - lam * dist2;
+                // (t <= 0: no chord; the NaN from the square root empties the range.)
+                let hw = t.sqrt() * inv_m00;
+                let left = (-cmax * inv_m00 - hw).max(-e0);
+                let right = (-cmin * inv_m00 + hw).min(e0);
+                a0 = a0.max(floor_i64((u[0] + left - slack0) * self.inv_cell[0]));
+                b0 = b0.min(floor_i64((u[0] + right + slack0) * self.inv_cell[0]));
+                if t <= 0.0 {
+                    b0 = a0 - 1;
+                }
+            }
+            if a0 <= b0 {
+                let mut row_base = 0usize;
+                for k in (1..D).rev() {
+                    // Wrap (periodic axes only; a range never spans more than one period).
+                    let dk = self.dims[k] as i64;
+                    let w = if cur[k] < 0 {
+                        cur[k] + dk
+                    } else if cur[k] >= dk {
+                        cur[k] - dk
+                    } else {
+                        cur[k]
+                    };
+                    row_base = row_base * self.dims[k] + w as usize;
+                }
+                row_base *= self.dims[0];
+                // Up to two contiguous segments (a periodic axis 0 may wrap).
+                let segs = if a0 < 0 {
+                    [(a0 + d0, d0 - 1), (0, b0)]
+                } else if b0 >= d0 {
+                    [(a0, d0 - 1), (0, b0 - d0)]
+                } else {
+                    [(a0, b0), (1, 0)]
+                };
+                for (s0, s1) in segs {
+                    if s0 <= s1 {
+                        let from = self.start[row_base + s0 as usize];
+                        let to = self.start[row_base + s1 as usize + 1];
+                        total += (to - from) as usize;
+                        sc.segs.push((from, to));
+                    }
+                }
+            }
+            // Odometer increment over the transverse cell ranges.
+            let mut k = 1;
             loop {
-                if k == D {
-                    return;
+                if k >= D {
+                    break 'rows;
                 }
                 cur[k] += 1;
                 if cur[k] <= hi[k] {
@@ -366,7 +711,54 @@ impl<const D: usize> CellGrid<D> {
                 k += 1;
             }
         }
+        if sc.out.len() < total {
+            sc.out.resize(total, 0);
+        }
+        let out = &mut sc.out[..total];
+        let mut len = 0;
+        let n = self.sorted.len();
+        let xi_a: [f64; D] = std::array::from_fn(|k| xi[k]);
+        for &(from, to) in &sc.segs {
+            let (from, to) = (from as usize, to as usize);
+            if domain.is_open() {
+                if sc.q.len() < to - from {
+                    sc.q.resize(to - from, 0.0);
+                }
+                let q = &mut sc.q[..to - from];
+                q2_batch(&self.pos, n, from, &xi_a, metric, q);
+                for (&q, &j) in q.iter().zip(&self.sorted[from..to]) {
+                    out[len] = j;
+                    len += (q < 4.0) as usize;
+                }
+            } else {
+                for &j in &self.sorted[from..to] {
+                    out[len] = j;
+                    len += in_support(&domain.delta(&xi, &x[j as usize]), metric) as usize;
+                }
+            }
+        }
+        len
     }
+}
+
+/// Scratch space of one worker's queries.
+#[derive(Default)]
+struct Scratch {
+    /// Candidates found by the last query.
+    out: Vec<u32>,
+    /// Row trimming data of the last query.
+    rows: Vec<[f64; 3]>,
+    /// Candidate slices `sorted[from..to]` of the last query.
+    segs: Vec<(u32, u32)>,
+    /// `q^2` of the candidates of one slice.
+    q: Vec<f64>,
+}
+
+/// `floor(v)` as an integer without a libm call (saturating; NaN gives 0).
+#[inline(always)]
+fn floor_i64(v: f64) -> i64 {
+    let t = v as i64;
+    t - ((t as f64) > v) as i64
 }
 
 #[cfg(test)]
