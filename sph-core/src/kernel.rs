@@ -56,16 +56,16 @@ impl KernelShape for CubicSpline {
             0.0
         }
     }
+    /// Both branches are evaluated and the result selected (the same values as `phi` and
+    /// `dphi`), so that loops over many pairs compile without branches and vectorise.
     #[inline(always)]
     fn phi_dphi(&self, q: f64) -> (f64, f64) {
-        if q < 1.0 {
-            (1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q)
-        } else if q < 2.0 {
-            let t = 2.0 - q;
-            (0.25 * t * t * t, -0.75 * t * t)
-        } else {
-            (0.0, 0.0)
-        }
+        let inner = (1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q);
+        let t = 2.0 - q;
+        let outer = (0.25 * t * t * t, -0.75 * t * t);
+        let (near, far) = (q < 1.0, q < 2.0);
+        let pick = |a: f64, b: f64| if near { a } else if far { b } else { 0.0 };
+        (pick(inner.0, outer.0), pick(inner.1, outer.1))
     }
     fn sigma(&self, dim: usize) -> f64 {
         match dim {

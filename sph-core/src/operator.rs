@@ -224,6 +224,7 @@ impl<const D: usize> CorrectedOperator<D> {
         }
         work.into_par_iter().for_each(|(lo, hi, w, g, r, a)| {
             let base = offsets[lo];
+            let mut blocks = Vec::new();
             for i in lo..hi {
                 let s = offsets[i] - base;
                 let e = offsets[i + 1] - base;
@@ -238,6 +239,7 @@ impl<const D: usize> CorrectedOperator<D> {
                     &config,
                     &mut w[s..e],
                     &mut g[s..e],
+                    &mut blocks,
                 );
                 r[i - lo] = rc;
                 a[i - lo] = ap;
@@ -281,10 +283,18 @@ impl<const D: usize> CorrectedOperator<D> {
     /// Velocity gradient `L_i = sum_j v_j (V_j g_ij)^T`, `L_ab = dv_a/dx_b` (eq. 15).
     pub fn velocity_gradient(&self, v: &[Vect<D>], out: &mut [Mat<D>]) {
         let nl = &self.nl;
+        assert_eq!(out.len(), nl.len());
         out.par_iter_mut().enumerate().for_each(|(i, o)| {
+            let range = nl.offsets[i]..nl.offsets[i + 1];
             let mut s = Mat::<D>::zeros();
-            for p in nl.offsets[i]..nl.offsets[i + 1] {
-                s.ger(1.0, &v[nl.j[p] as usize], &self.gv[p], 1.0);
+            for (&j, g) in nl.j[range.clone()].iter().zip(&self.gv[range]) {
+                let vj = &v[j as usize];
+                // `s += v_j g^T`, element by element (nalgebra's `ger` arithmetic).
+                for b in 0..D {
+                    for a in 0..D {
+                        s[(a, b)] += vj[a] * g[b];
+                    }
+                }
             }
             *o = s;
         });
@@ -292,22 +302,112 @@ impl<const D: usize> CorrectedOperator<D> {
 
     /// The adjoint of `velocity_gradient`: `out_n = sum_{i : n in N(i)} S_i (V_n g_in)`.
     /// With `S_i = V_i sigma_i` the variational force is `F_n = -out_n` (eq. 16).
+    ///
+    /// Every `out_n` is the sum of its terms `S_i (V_n g_in)` in increasing order of the owner
+    /// `i`, whatever the number of threads. The work is split into one contiguous band of
+    /// particles per thread; in its band, a particle whose owners all lie in the band is
+    /// accumulated by scattering the band's pair weights in pair order (streaming through
+    /// `gv`), any other by gathering along its transposed list. Both visit the terms in the
+    /// same order, so the result does not depend on the split.
     pub fn apply_transpose(&self, s: &[Mat<D>], out: &mut [Vect<D>]) {
         let nl = &self.nl;
-        out.par_iter_mut().enumerate().for_each(|(n, o)| {
-            let mut acc = Vect::<D>::zeros();
-            for t in nl.t_offsets[n]..nl.t_offsets[n + 1] {
-                let p = nl.t_pair[t] as usize;
-                let i = nl.t_owner[t] as usize;
-                acc.gemv(1.0, &s[i], &self.gv[p], 1.0);
+        let n = nl.len();
+        assert_eq!(out.len(), n);
+        assert_eq!(s.len(), n);
+        if n == 0 {
+            return;
+        }
+        let bands = rayon::current_num_threads().clamp(1, n.div_ceil(1024).max(1));
+        let mut slices = Vec::with_capacity(bands);
+        let mut rest: &mut [Vect<D>] = out;
+        for b in 0..bands {
+            let (lo, hi) = (b * n / bands, (b + 1) * n / bands);
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(hi - lo);
+            slices.push((lo, hi, head));
+            rest = tail;
+        }
+        slices.into_par_iter().for_each(|(lo, hi, out)| {
+            // Particles of the band whose owners all lie in the band.
+            let inside: Vec<bool> = (lo..hi)
+                .map(|m| {
+                    let (a, b) = (nl.t_offsets[m], nl.t_offsets[m + 1]);
+                    a == b || (nl.t_owner[a] as usize >= lo && (nl.t_owner[b - 1] as usize) < hi)
+                })
+                .collect();
+            out.fill(Vect::<D>::zeros());
+            for i in lo..hi {
+                let si = &s[i];
+                let range = nl.offsets[i]..nl.offsets[i + 1];
+                for (&j, g) in nl.j[range.clone()].iter().zip(&self.gv[range]) {
+                    let j = j as usize;
+                    if j >= lo && j < hi && inside[j - lo] {
+                        out[j - lo] += si * g;
+                    }
+                }
             }
-            *o = acc;
+            for (m, o) in (lo..hi).zip(out.iter_mut()) {
+                if !inside[m - lo] {
+                    let range = nl.t_offsets[m]..nl.t_offsets[m + 1];
+                    let mut acc = Vect::<D>::zeros();
+                    for (&p, &i) in nl.t_pair[range.clone()].iter().zip(&nl.t_owner[range]) {
+                        acc += s[i as usize] * self.gv[p as usize];
+                    }
+                    *o = acc;
+                }
+            }
         });
     }
 }
 
+/// Pairs per block of the per-particle scratch (structure of arrays inside a block, so the
+/// kernel and correction loops vectorise).
+const LANES: usize = 4;
+
+/// `LANES` pairs of one particle: separations, neighbour volumes, kernel values, gradients.
+#[derive(Clone, Copy)]
+struct PairBlock<const D: usize> {
+    d: [[f64; LANES]; D],
+    v: [f64; LANES],
+    w: [f64; LANES],
+    g: [[f64; LANES]; D],
+}
+
+impl<const D: usize> PairBlock<D> {
+    const ZERO: Self = Self {
+        d: [[0.0; LANES]; D],
+        v: [0.0; LANES],
+        w: [0.0; LANES],
+        g: [[0.0; LANES]; D],
+    };
+}
+
+/// `(M d)_a` with nalgebra's association (`(M_a0 d_0 + M_a1 d_1) + ...`).
+#[inline(always)]
+fn mat_vec_row<const D: usize>(m: &Mat<D>, a: usize, d: &[f64; D]) -> f64 {
+    let mut s = m[(a, 0)] * d[0];
+    for b in 1..D {
+        s += m[(a, b)] * d[b];
+    }
+    s
+}
+
+/// `u . d` with nalgebra's association.
+#[inline(always)]
+fn dot_arr<const D: usize>(u: &[f64; D], d: &[f64; D]) -> f64 {
+    let mut s = u[0] * d[0];
+    for b in 1..D {
+        s += u[b] * d[b];
+    }
+    s
+}
+
 /// Build the weights of particle `i` into `w`, `g` (its pair slices). Returns its rcond and
-/// what was applied.
+/// what was applied. `blocks` is scratch space.
+///
+/// The kernel evaluations and the `fpm` correction run over blocks of `LANES` pairs in
+/// structure-of-arrays form (vectorised square roots and divisions); the moment sums run in
+/// pair order. The arithmetic of every value is that of `TensorKernel::w_grad` and of the
+/// nalgebra expressions it replaces, so the weights are unchanged to the bit.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn build_particle<K: KernelShape, const D: usize>(
@@ -321,30 +421,74 @@ fn build_particle<K: KernelShape, const D: usize>(
     config: &OperatorConfig,
     w: &mut [f64],
     g: &mut [Vect<D>],
+    blocks: &mut Vec<PairBlock<D>>,
 ) -> (f64, Applied) {
+    let nk = js.len();
     let xi = x[i];
-    let mut mo = Moments {
-        a: 0.0,
-        b: Vect::<D>::zeros(),
-        c: Vect::<D>::zeros(),
-        m: Mat::<D>::zeros(),
-    };
-    // First pass: kernel values into the pair slots, and the moments of A_i.
+    // Gather the separations and volumes (padding lanes: d = 0, V = 0, never read back).
+    let nb = nk.div_ceil(LANES);
+    if blocks.len() < nb {
+        blocks.resize(nb, PairBlock::ZERO);
+    }
+    let blocks = &mut blocks[..nb];
+    if let Some(last) = blocks.last_mut() {
+        *last = PairBlock::ZERO;
+    }
+    let open = domain.is_open();
     let mut self_slot = usize::MAX;
     for (k, &j) in js.iter().enumerate() {
         let j = j as usize;
         if j == i {
             self_slot = k;
         }
-        let d = domain.delta(&xi, &x[j]);
-        let (wk, gk) = tk.w_grad(kernel, &d);
-        let vj = vol[j];
-        w[k] = wk;
-        g[k] = gk;
-        mo.a += vj * wk;
-        mo.b += d * (vj * wk);
-        mo.c += gk * vj;
-        mo.m.ger(vj, &gk, &d, 1.0);
+        let d = if open { x[j] - xi } else { domain.delta(&xi, &x[j]) };
+        let blk = &mut blocks[k / LANES];
+        let l = k % LANES;
+        for a in 0..D {
+            blk.d[a][l] = d[a];
+        }
+        blk.v[l] = vol[j];
+    }
+    // Kernel values and gradients (`TensorKernel::w_grad`, lane by lane).
+    let metric = &tk.metric;
+    let norm = tk.norm;
+    for blk in blocks.iter_mut() {
+        for l in 0..LANES {
+            let d: [f64; D] = std::array::from_fn(|a| blk.d[a][l]);
+            let mr: [f64; D] = std::array::from_fn(|a| mat_vec_row(metric, a, &d));
+            let q = dot_arr(&d, &mr).sqrt();
+            let (p, dp) = kernel.phi_dphi(q);
+            let pos = q > 0.0;
+            let f = norm * dp / q;
+            for a in 0..D {
+                blk.g[a][l] = if pos { mr[a] * f } else { 0.0 };
+            }
+            blk.w[l] = norm * p;
+        }
+    }
+    // The moments of A_i, in pair order.
+    let mut mo = Moments {
+        a: 0.0,
+        b: Vect::<D>::zeros(),
+        c: Vect::<D>::zeros(),
+        m: Mat::<D>::zeros(),
+    };
+    for (k, blk) in blocks.iter().enumerate() {
+        for l in 0..LANES.min(nk - k * LANES) {
+            let (vj, wk) = (blk.v[l], blk.w[l]);
+            mo.a += vj * wk;
+            let vw = vj * wk;
+            for a in 0..D {
+                mo.b[a] += blk.d[a][l] * vw;
+                mo.c[a] += blk.g[a][l] * vj;
+            }
+            for b in 0..D {
+                let vd = vj * blk.d[b][l];
+                for a in 0..D {
+                    mo.m[(a, b)] += vd * blk.g[a][l];
+                }
+            }
+        }
     }
     // Characteristic length for the dimensionless condition number.
     let l = 1.0 / (tk.norm.abs()).powf(1.0 / D as f64);
@@ -380,15 +524,32 @@ fn build_particle<K: KernelShape, const D: usize>(
             let z = mi * mo.c; // M^{-1} c
             let schur = mo.a - mo.b.dot(&z);
             let inv_s = 1.0 / schur;
-            for (k, &j) in js.iter().enumerate() {
-                let vj = vol[j as usize];
-                let wk = (w[k] - u.dot(&g[k])) * inv_s;
-                let gk = mi * g[k] - z * wk;
-                w[k] = vj * wk;
-                g[k] = gk * vj;
+            let u: [f64; D] = std::array::from_fn(|a| u[a]);
+            for blk in blocks.iter_mut() {
+                for l in 0..LANES {
+                    let gk: [f64; D] = std::array::from_fn(|a| blk.g[a][l]);
+                    let wk = (blk.w[l] - dot_arr(&u, &gk)) * inv_s;
+                    let vj = blk.v[l];
+                    for a in 0..D {
+                        blk.g[a][l] = (mat_vec_row(&mi, a, &gk) - z[a] * wk) * vj;
+                    }
+                    blk.w[l] = vj * wk;
+                }
+            }
+            for (k, (w, g)) in w.iter_mut().zip(g.iter_mut()).enumerate() {
+                let blk = &blocks[k / LANES];
+                let l = k % LANES;
+                *w = blk.w[l];
+                *g = Vect::<D>::from_fn(|a, _| blk.g[a][l]);
             }
         }
         Correction::GradientOnly | Correction::None => {
+            for (k, (w, g)) in w.iter_mut().zip(g.iter_mut()).enumerate() {
+                let blk = &blocks[k / LANES];
+                let l = k % LANES;
+                *w = blk.w[l];
+                *g = Vect::<D>::from_fn(|a, _| blk.g[a][l]);
+            }
             let mi = if variant == Correction::GradientOnly {
                 minv.expect("checked by rcond")
             } else {
