@@ -1,0 +1,731 @@
+//! Geometric primitives for scene bodies and prescribed-particle regions (box, disk, sphere,
+//! cylinder), and the lattices that fill them with particles.
+//!
+//! Everything here is dimension-agnostic (the dimension is a run-time `dim` in 1..=3): the
+//! vectors of a [`Shape`] are slices of length `dim`, lattice points are `[f64; 3]` with the
+//! components beyond `dim` zero. `scene` converts them to `Vect<D>` once the dimension is fixed.
+//!
+//! # How a body is filled (the lattice anchoring rule)
+//!
+//! The lattice of a body is anchored at the lower corner `lo` of the body's bounding box (the
+//! union of its shapes' bounding boxes, [`union_bounding_box`]) and covers the box; a lattice
+//! point becomes a particle if it lies *strictly* inside at least one of the body's shapes, by
+//! more than [`BOUNDARY_TOLERANCE`]` * dx` (points on a shape's boundary are excluded, so the
+//! result does not depend on round-off). Along each axis `k`:
+//!
+//! * **square** (`dim` = 1, 2, 3): points at the cell centres `lo_k + (i + 1/2) dx`, i.e. the
+//!   centres of the cubes of side `dx` that tile the bounding box from its lower corner. A box
+//!   whose sides are multiples of `dx` gets exactly `prod_k L_k / dx` particles, half a spacing
+//!   from every face; its volume `prod L_k` is reproduced exactly by `N dx^D`.
+//! * **hexagonal**, 2D: rows along `x`, stacked along `y` at spacing `dy = sqrt(3)/2 dx`. Row `j`
+//!   sits at `y = lo_y + (j + 1/2) dy` (the centre of its strip of height `dy`); even rows have
+//!   points at the cell centres `lo_x + (i + 1/2) dx`, odd rows are shifted by `dx/2`, to
+//!   `lo_x + (i + 1) dx`. Every point has its six nearest neighbours at distance `dx`; the
+//!   Voronoi cell (a regular hexagon) has area `sqrt(3)/2 dx^2`. In a box whose width is a
+//!   multiple of `dx`, even rows have `L_x/dx` points and odd rows `L_x/dx - 1` (their end points
+//!   would lie on the faces), so the particle set is mirror-symmetric about the box's mid-plane.
+//! * **hexagonal**, 3D (face-centred cubic, close-packed): square layers of spacing `dx` in `x`
+//!   and `y`, stacked along `z` at spacing `dz = dx / sqrt(2)`. Layer `j` sits at
+//!   `z = lo_z + (j + 1/2) dz`; even layers at the cell centres in `x` and `y`, odd layers
+//!   shifted by `dx/2` in both. This is the fcc lattice (cubic cell `sqrt(2) dx`) seen along a
+//!   cube axis: twelve nearest neighbours at distance `dx`, volume `dx^3 / sqrt(2)` per point.
+//!   (1D has no hexagonal lattice.)
+//!
+//! The stacking axis is always the last one (`y` in 2D, `z` in 3D). Points are produced with
+//! `x` varying fastest, then `y`, then `z`: a deterministic order.
+
+use serde::{Deserialize, Serialize};
+
+/// Points closer than this fraction of `dx` to a shape's boundary count as outside (so that
+/// points exactly on a face, e.g. the ends of the odd rows of a hexagonal lattice in a box, are
+/// excluded whatever the round-off).
+pub const BOUNDARY_TOLERANCE: f64 = 1e-9;
+
+/// Largest number of lattice points a body's bounding box may hold (a guard against a `dx`
+/// that is far too small for the geometry: the scene is rejected rather than exhausting memory).
+pub const MAX_LATTICE_POINTS: f64 = 1e8;
+
+/// A geometric primitive. Vectors have length `dim`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// Axis-aligned box `min < x < max` (in 1D a segment, in 2D a rectangle).
+    Box {
+        /// Lower corner.
+        min: Vec<f64>,
+        /// Upper corner (`max_k > min_k` on every axis).
+        max: Vec<f64>,
+    },
+    /// Disk `|x - centre| < radius` (2D only).
+    Disk {
+        /// Centre.
+        centre: Vec<f64>,
+        /// Radius (> 0).
+        radius: f64,
+    },
+    /// Ball `|x - centre| < radius`: a sphere in 3D, a disk in 2D (not 1D: use a box).
+    Sphere {
+        /// Centre.
+        centre: Vec<f64>,
+        /// Radius (> 0).
+        radius: f64,
+    },
+    /// Finite circular cylinder (3D only): the points whose axial coordinate
+    /// `t = (x - centre) . a` (with `a = axis / |axis|`) satisfies `|t| < length / 2` and whose
+    /// distance from the axis is below `radius`. `centre` is the middle of the axis segment.
+    Cylinder {
+        /// Centre of the cylinder (midpoint of its axis segment).
+        centre: Vec<f64>,
+        /// Axis direction (any non-zero vector; normalised when used).
+        axis: Vec<f64>,
+        /// Radius (> 0).
+        radius: f64,
+        /// Length along the axis (> 0).
+        length: f64,
+    },
+}
+
+/// A shape that is invalid for the dimension or degenerate. `field` is relative to the shape
+/// (`type`, `min`, `max`, `centre`, `radius`, `axis`, `length`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ShapeError {
+    /// The offending field of the shape.
+    pub field: &'static str,
+    /// Why.
+    pub reason: String,
+}
+
+fn shape_err(field: &'static str, reason: impl Into<String>) -> ShapeError {
+    ShapeError {
+        field,
+        reason: reason.into(),
+    }
+}
+
+fn check_vector(field: &'static str, v: &[f64], dim: usize) -> Result<(), ShapeError> {
+    if v.len() != dim {
+        return Err(shape_err(
+            field,
+            format!("has {} components, but the scene has dimension {dim}", v.len()),
+        ));
+    }
+    if let Some(k) = v.iter().position(|c| !c.is_finite()) {
+        return Err(shape_err(
+            field,
+            format!("component {k} is not finite ({})", v[k]),
+        ));
+    }
+    Ok(())
+}
+
+fn check_positive(field: &'static str, v: f64) -> Result<(), ShapeError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(shape_err(field, format!("must be finite and > 0, got {v}")))
+    }
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|c| c * c).sum::<f64>().sqrt()
+}
+
+impl Shape {
+    /// The shape's `type` in scene files.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Shape::Box { .. } => "box",
+            Shape::Disk { .. } => "disk",
+            Shape::Sphere { .. } => "sphere",
+            Shape::Cylinder { .. } => "cylinder",
+        }
+    }
+
+    /// Checks that the shape exists in dimension `dim`, that its vectors have `dim` finite
+    /// components, and that it is not degenerate (`min < max`, positive radius and length,
+    /// non-zero axis).
+    pub fn check(&self, dim: usize) -> Result<(), ShapeError> {
+        match self {
+            Shape::Box { min, max } => {
+                check_vector("min", min, dim)?;
+                check_vector("max", max, dim)?;
+                for k in 0..dim {
+                    if max[k] <= min[k] || max[k].is_nan() || min[k].is_nan() {
+                        return Err(shape_err(
+                            "max",
+                            format!("max[{k}] = {} must exceed min[{k}] = {}", max[k], min[k]),
+                        ));
+                    }
+                }
+                Ok(())
+            }
+            Shape::Disk { centre, radius } => {
+                if dim != 2 {
+                    return Err(shape_err(
+                        "type",
+                        format!(
+                            "a disk exists only in 2D (this scene is {dim}D: use {})",
+                            if dim == 3 {
+                                "a cylinder or a sphere"
+                            } else {
+                                "a box"
+                            }
+                        ),
+                    ));
+                }
+                check_vector("centre", centre, dim)?;
+                check_positive("radius", *radius)
+            }
+            Shape::Sphere { centre, radius } => {
+                if dim == 1 {
+                    return Err(shape_err(
+                        "type",
+                        "a sphere needs dimension 2 or 3 (in 1D use a box)",
+                    ));
+                }
+                check_vector("centre", centre, dim)?;
+                check_positive("radius", *radius)
+            }
+            Shape::Cylinder {
+                centre,
+                axis,
+                radius,
+                length,
+            } => {
+                if dim != 3 {
+                    return Err(shape_err(
+                        "type",
+                        format!(
+                            "a cylinder exists only in 3D (this scene is {dim}D: use {})",
+                            if dim == 2 {
+                                "a box (plane strain) or a disk"
+                            } else {
+                                "a box"
+                            }
+                        ),
+                    ));
+                }
+                check_vector("centre", centre, dim)?;
+                check_vector("axis", axis, dim)?;
+                let n = norm(axis);
+                if !(n > 0.0 && n.is_finite()) {
+                    return Err(shape_err(
+                        "axis",
+                        format!("must be a non-zero vector (it is normalised), got {axis:?}"),
+                    ));
+                }
+                check_positive("radius", *radius)?;
+                check_positive("length", *length)
+            }
+        }
+    }
+
+    /// True if `p` (at least `dim` components, the vectors' length) lies inside the shape by
+    /// more than `tol`. Assumes [`Shape::check`] passed.
+    pub fn contains(&self, p: &[f64], tol: f64) -> bool {
+        match self {
+            Shape::Box { min, max } => (0..min.len()).all(|k| p[k] > min[k] + tol && p[k] < max[k] - tol),
+            Shape::Disk { centre, radius } | Shape::Sphere { centre, radius } => {
+                let r2: f64 = (0..centre.len()).map(|k| (p[k] - centre[k]).powi(2)).sum();
+                r2.sqrt() < radius - tol
+            }
+            Shape::Cylinder {
+                centre,
+                axis,
+                radius,
+                length,
+            } => {
+                let n = norm(axis);
+                let mut t = 0.0;
+                let mut d2 = 0.0;
+                for k in 0..centre.len() {
+                    t += (p[k] - centre[k]) * axis[k] / n;
+                    d2 += (p[k] - centre[k]).powi(2);
+                }
+                let radial = (d2 - t * t).max(0.0).sqrt();
+                t.abs() < 0.5 * length - tol && radial < radius - tol
+            }
+        }
+    }
+
+    /// Axis-aligned bounding box `(lo, hi)` (components beyond `dim` zero). Assumes
+    /// [`Shape::check`] passed.
+    pub fn bounding_box(&self) -> ([f64; 3], [f64; 3]) {
+        let mut lo = [0.0; 3];
+        let mut hi = [0.0; 3];
+        match self {
+            Shape::Box { min, max } => {
+                lo[..min.len()].copy_from_slice(min);
+                hi[..max.len()].copy_from_slice(max);
+            }
+            Shape::Disk { centre, radius } | Shape::Sphere { centre, radius } => {
+                for k in 0..centre.len() {
+                    lo[k] = centre[k] - radius;
+                    hi[k] = centre[k] + radius;
+                }
+            }
+            Shape::Cylinder {
+                centre,
+                axis,
+                radius,
+                length,
+            } => {
+                let n = norm(axis);
+                for k in 0..centre.len() {
+                    let a = axis[k] / n;
+                    let e = 0.5 * length * a.abs() + radius * (1.0 - a * a).max(0.0).sqrt();
+                    lo[k] = centre[k] - e;
+                    hi[k] = centre[k] + e;
+                }
+            }
+        }
+        (lo, hi)
+    }
+
+    /// Length (1D), area (2D) or volume (3D) of the shape.
+    pub fn measure(&self, dim: usize) -> f64 {
+        use std::f64::consts::PI;
+        match self {
+            Shape::Box { min, max } => (0..dim).map(|k| max[k] - min[k]).product(),
+            Shape::Disk { radius, .. } => PI * radius * radius,
+            Shape::Sphere { radius, .. } => match dim {
+                2 => PI * radius * radius,
+                _ => 4.0 / 3.0 * PI * radius.powi(3),
+            },
+            Shape::Cylinder { radius, length, .. } => PI * radius * radius * length,
+        }
+    }
+}
+
+/// Bounding box of a union of shapes (components beyond `dim` zero). `None` if `shapes` is
+/// empty.
+pub fn union_bounding_box(shapes: &[Shape], dim: usize) -> Option<([f64; 3], [f64; 3])> {
+    let mut it = shapes.iter().map(Shape::bounding_box);
+    let (mut lo, mut hi) = it.next()?;
+    for (l, h) in it {
+        for k in 0..dim {
+            lo[k] = lo[k].min(l[k]);
+            hi[k] = hi[k].max(h[k]);
+        }
+    }
+    Some((lo, hi))
+}
+
+/// The particle lattice (see the module documentation for the exact point positions).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Lattice {
+    /// Square (2D) / cubic (3D) / uniform (1D) lattice of spacing `dx`.
+    #[default]
+    Square,
+    /// 2D hexagonal, 3D face-centred cubic (close-packed); nearest-neighbour distance `dx`.
+    Hexagonal,
+}
+
+impl Lattice {
+    /// The name used in scene files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Lattice::Square => "square",
+            Lattice::Hexagonal => "hexagonal",
+        }
+    }
+
+    /// True if the lattice exists in dimension `dim` (the hexagonal one needs 2 or 3).
+    pub fn supports(&self, dim: usize) -> bool {
+        match self {
+            Lattice::Square => (1..=3).contains(&dim),
+            Lattice::Hexagonal => dim == 2 || dim == 3,
+        }
+    }
+
+    /// Volume per lattice point (the Voronoi cell): `dx^D` (square), `sqrt(3)/2 dx^2`
+    /// (hexagonal 2D), `dx^3 / sqrt(2)` (fcc).
+    pub fn volume_per_point(&self, dim: usize, dx: f64) -> f64 {
+        dx.powi(dim as i32 - 1) * self.layer_spacing(dim, dx)
+    }
+
+    /// Distance between consecutive layers along the stacking (last) axis: `dx` (square),
+    /// `sqrt(3)/2 dx` (hexagonal 2D), `dx / sqrt(2)` (fcc).
+    pub fn layer_spacing(&self, dim: usize, dx: f64) -> f64 {
+        match (self, dim) {
+            (Lattice::Hexagonal, 2) => 0.5 * 3f64.sqrt() * dx,
+            (Lattice::Hexagonal, 3) => dx / 2f64.sqrt(),
+            _ => dx,
+        }
+    }
+
+    /// Distance from a lattice point to the farthest corner of its Voronoi cell: `dx/sqrt(2)`
+    /// (square 2D), `dx sqrt(3)/2` (cubic), `dx/2` (1D), `dx/sqrt(3)` (hexagonal 2D),
+    /// `dx/sqrt(2)` (fcc). Every point of a region is within this distance of the lattice point
+    /// whose cell holds it, which bounds the error of the filled volume (see [`fill`]).
+    pub fn cell_circumradius(&self, dim: usize, dx: f64) -> f64 {
+        match (self, dim) {
+            (Lattice::Hexagonal, 2) => dx / 3f64.sqrt(),
+            (Lattice::Hexagonal, _) => dx / 2f64.sqrt(),
+            (Lattice::Square, d) => 0.5 * dx * (d as f64).sqrt(),
+        }
+    }
+
+    /// Spacing of the lattice rows along each axis, and the number of rows needed to cover
+    /// `[lo, hi]` (as `f64`, to detect absurd counts before allocating).
+    fn rows(&self, dim: usize, dx: f64, lo: &[f64; 3], hi: &[f64; 3]) -> ([f64; 3], [f64; 3]) {
+        let mut s = [dx; 3];
+        s[dim - 1] = self.layer_spacing(dim, dx);
+        let mut n = [1.0; 3];
+        for k in 0..dim {
+            n[k] = ((hi[k] - lo[k]) / s[k]).ceil().max(0.0) + 1.0;
+        }
+        (s, n)
+    }
+
+    /// Number of lattice points generated to cover the box `[lo, hi]` (an upper bound of the
+    /// particles of a body with this bounding box).
+    pub fn points_to_cover(&self, dim: usize, dx: f64, lo: &[f64; 3], hi: &[f64; 3]) -> f64 {
+        let (_, n) = self.rows(dim, dx, lo, hi);
+        n[..dim].iter().product()
+    }
+
+    /// The lattice points anchored at `lo` that cover the box `[lo, hi]` and for which `keep`
+    /// returns true, `x` fastest. The caller guards the count with
+    /// [`Lattice::points_to_cover`].
+    pub fn points(
+        &self,
+        dim: usize,
+        dx: f64,
+        lo: &[f64; 3],
+        hi: &[f64; 3],
+        mut keep: impl FnMut(&[f64; 3]) -> bool,
+    ) -> Vec<[f64; 3]> {
+        let (s, n) = self.rows(dim, dx, lo, hi);
+        let n = n.map(|c| c as usize);
+        let stack = dim - 1;
+        let mut out = Vec::new();
+        let mut idx = [0usize; 3];
+        for i2 in 0..n[2] {
+            idx[2] = i2;
+            for i1 in 0..n[1] {
+                idx[1] = i1;
+                for i0 in 0..n[0] {
+                    idx[0] = i0;
+                    let shifted = *self == Lattice::Hexagonal && idx[stack] % 2 == 1;
+                    let mut p = [0.0; 3];
+                    for k in 0..dim {
+                        let shift = if shifted && k != stack { 0.5 } else { 0.0 };
+                        p[k] = lo[k] + (idx[k] as f64 + 0.5 + shift) * s[k];
+                    }
+                    if keep(&p) {
+                        out.push(p);
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Fill the union of `shapes` with the lattice of spacing `dx`, anchored at the union's
+/// bounding box (module documentation): the points strictly inside at least one shape, in
+/// lattice order. Errors (with the count) if the bounding box needs more than
+/// [`MAX_LATTICE_POINTS`] lattice points. Shapes must have passed [`Shape::check`] and `dx`
+/// must be finite and positive.
+///
+/// Discretisation bound: with `N` points and cell volume `v`, `|N v - V|` is at most the volume
+/// of the shell of half-width `d = ` [`Lattice::cell_circumradius`] around the region's boundary
+/// (a cell lies wholly inside or outside the region unless its point is within `d` of the
+/// boundary), e.g. `4 pi R d` for a disk of radius `R`.
+pub fn fill(lattice: Lattice, dim: usize, dx: f64, shapes: &[Shape]) -> Result<Vec<[f64; 3]>, String> {
+    let Some((lo, hi)) = union_bounding_box(shapes, dim) else {
+        return Ok(Vec::new());
+    };
+    let count = lattice.points_to_cover(dim, dx, &lo, &hi);
+    if count.is_nan() || count > MAX_LATTICE_POINTS {
+        return Err(format!(
+            "the bounding box would need {count:.3e} lattice points of spacing dx = {dx:e} \
+             (limit {MAX_LATTICE_POINTS:e}): dx is far too small for the geometry"
+        ));
+    }
+    let tol = BOUNDARY_TOLERANCE * dx;
+    Ok(lattice.points(dim, dx, &lo, &hi, |p| shapes.iter().any(|s| s.contains(p, tol))))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    fn min_distance(pts: &[[f64; 3]]) -> f64 {
+        let mut best = f64::INFINITY;
+        for i in 0..pts.len() {
+            for j in 0..i {
+                let d: f64 = (0..3)
+                    .map(|k| (pts[i][k] - pts[j][k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                best = best.min(d);
+            }
+        }
+        best
+    }
+
+    fn neighbours_at(pts: &[[f64; 3]], i: usize, r: f64) -> usize {
+        (0..pts.len())
+            .filter(|&j| {
+                let d: f64 = (0..3)
+                    .map(|k| (pts[i][k] - pts[j][k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                j != i && (d - r).abs() < 1e-9 * r
+            })
+            .count()
+    }
+
+    #[test]
+    fn square_box_count_and_volume_exact() {
+        // Sides that are multiples of dx: N = prod L_k/dx exactly, N dx^D = volume exactly
+        // (up to round-off), points half a spacing inside every face.
+        let dx = 2e-6;
+        for (dim, lo, hi, expected) in [
+            (1, vec![-1e-4], vec![1e-4], 100usize),
+            (2, vec![-38e-6, 0.0], vec![38e-6, 190e-6], 38 * 95),
+            (3, vec![0.0, 0.0, 0.0], vec![10e-6, 20e-6, 30e-6], 5 * 10 * 15),
+        ] {
+            let shape = Shape::Box {
+                min: lo.clone(),
+                max: hi.clone(),
+            };
+            shape.check(dim).unwrap();
+            let pts = fill(Lattice::Square, dim, dx, std::slice::from_ref(&shape)).unwrap();
+            assert_eq!(pts.len(), expected, "dim {dim}");
+            let v = pts.len() as f64 * Lattice::Square.volume_per_point(dim, dx);
+            assert!((v - shape.measure(dim)).abs() <= 1e-12 * shape.measure(dim));
+            for k in 0..dim {
+                let pmin = pts.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min);
+                let pmax = pts.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max);
+                assert!((pmin - (lo[k] + 0.5 * dx)).abs() < 1e-12 * dx.max(lo[k].abs()));
+                assert!((pmax - (hi[k] - 0.5 * dx)).abs() < 1e-9 * dx);
+            }
+        }
+    }
+
+    #[test]
+    fn square_box_non_multiple_rounds_each_side() {
+        // L/dx = 10.3 -> 10 points, 10.7 -> 11: N_k = round(L_k/dx), |N dx - L| <= dx/2 per axis.
+        let dx = 1.0;
+        let shape = Shape::Box {
+            min: vec![0.0, 0.0],
+            max: vec![10.3, 10.7],
+        };
+        let pts = fill(Lattice::Square, 2, dx, &[shape]).unwrap();
+        assert_eq!(pts.len(), 10 * 11);
+    }
+
+    #[test]
+    fn disk_and_sphere_volume_within_shell_bound() {
+        // |N v - V| <= shell volume of half-width d = cell circumradius (rigorous; see `fill`).
+        let dx = 1.0;
+        for lattice in [Lattice::Square, Lattice::Hexagonal] {
+            for (r, c) in [(10.0, [0.0, 0.0]), (10.3, [0.17, -0.4]), (25.5, [3.0, 1.0])] {
+                let shape = Shape::Disk {
+                    centre: c.to_vec(),
+                    radius: r,
+                };
+                let pts = fill(lattice, 2, dx, std::slice::from_ref(&shape)).unwrap();
+                let d = lattice.cell_circumradius(2, dx);
+                let err = (pts.len() as f64 * lattice.volume_per_point(2, dx) - PI * r * r).abs();
+                assert!(
+                    err <= 4.0 * PI * r * d,
+                    "{lattice:?} r {r}: err {err} bound {}",
+                    4.0 * PI * r * d
+                );
+                // And in practice far below it (fluctuating boundary error): a few cells.
+                assert!(
+                    err <= 0.1 * 4.0 * PI * r * d + 2.0,
+                    "{lattice:?} r {r}: err {err}"
+                );
+                assert!(pts.iter().all(|p| shape.contains(p, 0.0)));
+            }
+            let r = 6.2;
+            let shape = Shape::Sphere {
+                centre: vec![0.1, 0.0, -0.2],
+                radius: r,
+            };
+            let pts = fill(lattice, 3, dx, std::slice::from_ref(&shape)).unwrap();
+            let d = lattice.cell_circumradius(3, dx);
+            let bound = 4.0 / 3.0 * PI * ((r + d).powi(3) - (r - d).powi(3));
+            let err = (pts.len() as f64 * lattice.volume_per_point(3, dx) - shape.measure(3)).abs();
+            assert!(err <= bound, "{lattice:?} sphere: err {err} bound {bound}");
+        }
+    }
+
+    #[test]
+    fn hexagonal_2d_nearest_neighbour_distance_is_dx() {
+        let dx = 1.5e-6;
+        let shape = Shape::Box {
+            min: vec![0.0, 0.0],
+            max: vec![12.0 * dx, 12.0 * dx],
+        };
+        let pts = fill(Lattice::Hexagonal, 2, dx, &[shape]).unwrap();
+        assert!((min_distance(&pts) - dx).abs() < 1e-12 * dx);
+        // An interior point has exactly six neighbours at distance dx.
+        let centre = pts
+            .iter()
+            .enumerate()
+            .min_by(|a, b| {
+                let da = (a.1[0] - 6.0 * dx).hypot(a.1[1] - 6.0 * dx);
+                let db = (b.1[0] - 6.0 * dx).hypot(b.1[1] - 6.0 * dx);
+                da.total_cmp(&db)
+            })
+            .unwrap()
+            .0;
+        assert_eq!(neighbours_at(&pts, centre, dx), 6);
+        // Rows sqrt(3)/2 dx apart, odd rows shifted by dx/2: even rows 12 points, odd 11.
+        let rows = (12.0 / (0.5 * 3f64.sqrt())).ceil() as usize; // 14 rows fit in 12 dx
+        assert_eq!(pts.len(), rows.div_ceil(2) * 12 + rows / 2 * 11);
+        // Mirror-symmetric about x = 6 dx.
+        for p in &pts {
+            let m = [12.0 * dx - p[0], p[1], 0.0];
+            assert!(pts
+                .iter()
+                .any(|q| (q[0] - m[0]).abs() < 1e-9 * dx && (q[1] - m[1]).abs() < 1e-9 * dx));
+        }
+    }
+
+    #[test]
+    fn fcc_nearest_neighbour_distance_is_dx() {
+        let dx = 1.0;
+        let shape = Shape::Box {
+            min: vec![0.0; 3],
+            max: vec![6.0, 6.0, 6.0],
+        };
+        let pts = fill(Lattice::Hexagonal, 3, dx, &[shape]).unwrap();
+        assert!((min_distance(&pts) - dx).abs() < 1e-12);
+        let centre = pts
+            .iter()
+            .enumerate()
+            .min_by(|a, b| {
+                let da: f64 = (0..3).map(|k| (a.1[k] - 3.0).powi(2)).sum();
+                let db: f64 = (0..3).map(|k| (b.1[k] - 3.0).powi(2)).sum();
+                da.total_cmp(&db)
+            })
+            .unwrap()
+            .0;
+        assert_eq!(neighbours_at(&pts, centre, dx), 12);
+        assert!((Lattice::Hexagonal.volume_per_point(3, dx) - 1.0 / 2f64.sqrt()).abs() < 1e-15);
+        assert!((Lattice::Hexagonal.volume_per_point(2, dx) - 0.5 * 3f64.sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn cylinder_bounding_box_and_volume() {
+        let axis = [1.0, 1.0, 0.0];
+        let shape = Shape::Cylinder {
+            centre: vec![0.0; 3],
+            axis: axis.to_vec(),
+            radius: 5.0,
+            length: 20.0,
+        };
+        shape.check(3).unwrap();
+        let (lo, hi) = shape.bounding_box();
+        let e = 10.0 / 2f64.sqrt() + 5.0 / 2f64.sqrt();
+        assert!((hi[0] - e).abs() < 1e-12 && (lo[1] + e).abs() < 1e-12 && (hi[2] - 5.0).abs() < 1e-12);
+        let pts = fill(Lattice::Square, 3, 0.5, std::slice::from_ref(&shape)).unwrap();
+        let v = pts.len() as f64 * 0.125;
+        let exact = shape.measure(3);
+        assert!((v - exact).abs() < 0.03 * exact, "{v} vs {exact}");
+    }
+
+    #[test]
+    fn checks_reject_degenerate_and_wrong_dimension() {
+        let bad = [
+            (
+                Shape::Box {
+                    min: vec![0.0, 1.0],
+                    max: vec![1.0, 1.0],
+                },
+                2,
+                "max",
+            ),
+            (
+                Shape::Box {
+                    min: vec![0.0],
+                    max: vec![1.0, 1.0],
+                },
+                2,
+                "min",
+            ),
+            (
+                Shape::Disk {
+                    centre: vec![0.0, 0.0],
+                    radius: 0.0,
+                },
+                2,
+                "radius",
+            ),
+            (
+                Shape::Disk {
+                    centre: vec![0.0, 0.0, 0.0],
+                    radius: 1.0,
+                },
+                3,
+                "type",
+            ),
+            (
+                Shape::Sphere {
+                    centre: vec![0.0],
+                    radius: 1.0,
+                },
+                1,
+                "type",
+            ),
+            (
+                Shape::Sphere {
+                    centre: vec![f64::NAN, 0.0],
+                    radius: 1.0,
+                },
+                2,
+                "centre",
+            ),
+            (
+                Shape::Cylinder {
+                    centre: vec![0.0; 3],
+                    axis: vec![0.0; 3],
+                    radius: 1.0,
+                    length: 1.0,
+                },
+                3,
+                "axis",
+            ),
+            (
+                Shape::Cylinder {
+                    centre: vec![0.0; 3],
+                    axis: vec![0.0, 0.0, 1.0],
+                    radius: 1.0,
+                    length: -1.0,
+                },
+                3,
+                "length",
+            ),
+            (
+                Shape::Cylinder {
+                    centre: vec![0.0; 2],
+                    axis: vec![0.0, 1.0],
+                    radius: 1.0,
+                    length: 1.0,
+                },
+                2,
+                "type",
+            ),
+        ];
+        for (shape, dim, field) in bad {
+            assert_eq!(shape.check(dim).unwrap_err().field, field, "{shape:?}");
+        }
+    }
+
+    #[test]
+    fn absurd_point_count_is_an_error_not_an_allocation() {
+        let shape = Shape::Box {
+            min: vec![0.0; 3],
+            max: vec![1.0; 3],
+        };
+        assert!(fill(Lattice::Square, 3, 1e-9, &[shape]).is_err());
+    }
+}
