@@ -9,6 +9,7 @@
 pub mod contact;
 pub mod diagnostics;
 pub mod domain;
+pub mod geometry;
 pub mod hourglass;
 pub mod kernel;
 pub mod linalg;
@@ -16,7 +17,10 @@ pub mod material;
 pub mod metrics;
 pub mod neighbours;
 pub mod operator;
+pub mod output;
 pub mod particles;
+pub mod scene;
+pub mod run;
 pub mod sfc;
 pub mod solver;
 pub mod smoothing;
