@@ -1,0 +1,18 @@
+//! The registry of verification checks: every check is registered here.
+//!
+//! To add a check: put it in `src/checks/<name>.rs` (a type implementing
+//! [`crate::check::Check`]), add its `pub mod <name>;` line below and ONE line
+//! `Box::new(<name>::TheCheck),` to the vector in [`registry`]. Keep it one line per check
+//! so that concurrent additions merge cleanly. The order here is the order of
+//! `sph-verify list`, `sph-verify run` and the index.
+
+use crate::check::Check;
+
+// One `pub mod <name>;` line per check module.
+
+/// All checks, in run order.
+pub fn registry() -> Vec<Box<dyn Check>> {
+    vec![
+        // One `Box::new(<name>::TheCheck),` line per check.
+    ]
+}

@@ -1,0 +1,394 @@
+//! `sph-verify`: run the verification checks of sph-core and write their reports.
+//!
+//! ```text
+//! sph-verify list                                   the checks and what they do
+//! sph-verify run [NAMES...] [--tier T] [--out DIR]  run checks (all by default), write reports
+//! sph-verify scene FILE.toml [--out DIR]            run a user scene
+//! ```
+//!
+//! `run` writes `DIR/<check>/` per check (atomically, see `sph_verify::report`) and
+//! `DIR/index.md`. When only some checks are named, the index keeps the entries of the other
+//! registered checks, read back from their existing `DIR/<check>/metrics.json` and
+//! `report.md` (marked "earlier run"). Exit code: 0 if every check run passed, 1 if any failed
+//! or errored, 2 for usage errors (such as an unknown check name).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use sph_verify::check::{check_names, run_check, Check, CheckContext, Tier};
+use sph_verify::report::{fmt_seconds, read_index_entry, write_index, write_report, IndexEntry, Status};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "sph-verify",
+    version,
+    about = "Verification checks and reports for sph-core",
+    long_about = "Runs the canonical verification checks of sph-core and writes Markdown reports, \
+                  CSV tables and SVG plots (one folder per check plus an index.md)."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// List the registered checks with their descriptions.
+    List,
+    /// Run checks (all registered ones if no names are given) and write their reports.
+    ///
+    /// Each check's report goes to DIR/<check>/ (replaced only once the new report is
+    /// complete; a check that errors keeps its previous report). DIR/index.md lists every
+    /// registered check that has a result: when names are given, the entries of the other
+    /// checks are read back from their existing DIR/<check>/metrics.json and report.md.
+    /// Exit code 0 if all checks run passed, 1 otherwise, 2 for usage errors.
+    Run {
+        /// Names of the checks to run (see `sph-verify list`); default: all.
+        names: Vec<String>,
+        /// How long the checks may take: quick (seconds, what `cargo test` runs), standard
+        /// (minutes), full (long).
+        #[arg(long, value_enum, default_value_t = Tier::Standard)]
+        tier: Tier,
+        /// Output folder of the reports.
+        #[arg(long, default_value = "reports")]
+        out: PathBuf,
+        /// Do not show progress bars (they are also hidden when stderr is not a terminal or
+        /// CI=true).
+        #[arg(long)]
+        no_progress: bool,
+    },
+    /// Run the scene described by a TOML file (see cases/).
+    Scene {
+        /// The scene file.
+        file: PathBuf,
+        /// Output folder of the run.
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+        /// Do not show progress bars.
+        #[arg(long)]
+        no_progress: bool,
+    },
+}
+
+/// A failure of a command: usage errors exit with 2, others with 1.
+#[derive(Debug)]
+enum CliError {
+    Usage(String),
+    Failed(String),
+}
+
+impl CliError {
+    fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Usage(_) => 2,
+            CliError::Failed(_) => 1,
+        }
+    }
+    fn message(&self) -> &str {
+        match self {
+            CliError::Usage(m) | CliError::Failed(m) => m,
+        }
+    }
+}
+
+/// Print panics as one `error:` line (no backtrace). A panic inside a check is also caught
+/// by `run_check` and reported as that check's failure.
+fn install_panic_hook() {
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".to_owned());
+        let at = info
+            .location()
+            .map(|l| format!(" (at {}:{})", l.file(), l.line()))
+            .unwrap_or_default();
+        eprintln!("error: panic: {msg}{at}");
+    }));
+}
+
+fn main() -> ExitCode {
+    install_panic_hook();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::List => {
+            cmd_list(&sph_verify::checks::registry(), &mut std::io::stdout());
+            Ok(true)
+        }
+        Command::Run {
+            names,
+            tier,
+            out,
+            no_progress,
+        } => cmd_run(
+            &sph_verify::checks::registry(),
+            &names,
+            tier,
+            &out,
+            !no_progress,
+            &mut std::io::stdout(),
+        ),
+        Command::Scene {
+            file,
+            out,
+            no_progress,
+        } => sph_verify::scene_cmd::run_scene(&file, &out, !no_progress)
+            .map(|()| true)
+            .map_err(CliError::Failed),
+    };
+    match result {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
+        Err(e) => {
+            eprintln!("error: {}", e.message());
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+fn cmd_list(registry: &[Box<dyn Check>], out: &mut dyn Write) {
+    if registry.is_empty() {
+        let _ = writeln!(out, "(no checks are registered)");
+        return;
+    }
+    let w = registry.iter().map(|c| c.name().len()).max().unwrap_or(0);
+    for c in registry {
+        let _ = writeln!(out, "{:w$}  {}", c.name(), c.description());
+    }
+}
+
+/// The checks to run, in registry order; unknown names are a usage error.
+fn select<'r>(registry: &'r [Box<dyn Check>], names: &[String]) -> Result<Vec<&'r dyn Check>, CliError> {
+    let valid = check_names(registry);
+    let unknown: Vec<&str> = names
+        .iter()
+        .map(String::as_str)
+        .filter(|n| !valid.contains(n))
+        .collect();
+    if !unknown.is_empty() {
+        let list = if valid.is_empty() {
+            "none are registered".to_owned()
+        } else {
+            format!("valid names: {}", valid.join(", "))
+        };
+        return Err(CliError::Usage(format!(
+            "unknown check{} {}; {list}",
+            if unknown.len() == 1 { "" } else { "s" },
+            unknown
+                .iter()
+                .map(|n| format!("`{n}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
+    Ok(registry
+        .iter()
+        .filter(|c| names.is_empty() || names.iter().any(|n| n == c.name()))
+        .map(|c| c.as_ref())
+        .collect())
+}
+
+/// Run the selected checks, write their reports and the index. `Ok(true)` if all passed.
+fn cmd_run(
+    registry: &[Box<dyn Check>],
+    names: &[String],
+    tier: Tier,
+    out_root: &Path,
+    progress: bool,
+    out: &mut dyn Write,
+) -> Result<bool, CliError> {
+    let selected = select(registry, names)?;
+    std::fs::create_dir_all(out_root)
+        .map_err(|e| CliError::Failed(format!("cannot create {}: {e}", out_root.display())))?;
+    if selected.is_empty() {
+        eprintln!("note: no checks are registered");
+    }
+    let width = selected.iter().map(|c| c.name().len()).max().unwrap_or(0);
+    let pid = std::process::id();
+    let mut ran: Vec<IndexEntry> = Vec::new();
+    for check in &selected {
+        let name = check.name();
+        let ctx = CheckContext::new(tier, out_root.join(format!(".work-{name}-{pid}")), progress);
+        let start = std::time::Instant::now();
+        let result = run_check(*check, &ctx);
+        let secs = start.elapsed().as_secs_f64();
+        let _ = std::fs::remove_dir_all(&ctx.out_dir);
+        let entry = match result {
+            Ok(report) => match write_report(out_root, &report) {
+                Ok(_) => IndexEntry::from_report(&report),
+                Err(e) => IndexEntry::from_error(
+                    name,
+                    tier,
+                    &format!("could not write the report: {e}"),
+                    Some(secs),
+                ),
+            },
+            Err(e) => IndexEntry::from_error(name, tier, &e.to_string(), Some(secs)),
+        };
+        let text = match &entry.status {
+            Status::Error(why) => {
+                eprintln!("error: check `{name}` failed: {why}");
+                format!("error: {why}")
+            }
+            _ => entry.verdict.clone(),
+        };
+        let _ = writeln!(
+            out,
+            "{name:width$}  {:6}  {text}  ({})",
+            entry.status.label(),
+            fmt_seconds(entry.wall_seconds.unwrap_or(secs))
+        );
+        let _ = out.flush();
+        ran.push(entry);
+    }
+
+    // The index: every registered check, with this run's result or its earlier report.
+    let entries: Vec<IndexEntry> = registry
+        .iter()
+        .filter_map(|c| {
+            ran.iter()
+                .find(|e| e.check == c.name())
+                .cloned()
+                .or_else(|| read_index_entry(out_root, c.name()))
+        })
+        .collect();
+    let index = write_index(out_root, &entries)
+        .map_err(|e| CliError::Failed(format!("cannot write the index in {}: {e}", out_root.display())))?;
+    let n_pass = ran.iter().filter(|e| e.status.is_pass()).count();
+    let _ = writeln!(out, "{n_pass}/{} passed; index: {}", ran.len(), index.display());
+    Ok(n_pass == ran.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sph_verify::check::{unique_temp_dir, CheckError, CheckReport};
+    use sph_verify::report::MetricsFile;
+
+    struct Fake {
+        name: &'static str,
+        pass: bool,
+        error: bool,
+    }
+
+    impl Check for Fake {
+        fn name(&self) -> &'static str {
+            self.name
+        }
+        fn description(&self) -> &'static str {
+            "a fake check"
+        }
+        fn run(&self, ctx: &CheckContext) -> Result<CheckReport, CheckError> {
+            assert!(ctx.out_dir.is_dir(), "scratch folder exists during the run");
+            if self.error {
+                return Err(CheckError::Solver("diverged at step 7".into()));
+            }
+            let mut r = CheckReport::new(self.name, ctx.tier);
+            r.verdict(self.pass, format!("{} verdict", self.name));
+            r.metric("x", 1.0);
+            Ok(r)
+        }
+    }
+
+    fn registry(a_pass: bool, b_error: bool) -> Vec<Box<dyn Check>> {
+        vec![
+            Box::new(Fake {
+                name: "alpha",
+                pass: a_pass,
+                error: false,
+            }),
+            Box::new(Fake {
+                name: "beta",
+                pass: true,
+                error: b_error,
+            }),
+        ]
+    }
+
+    #[test]
+    fn list_prints_names_and_descriptions() {
+        let mut out = Vec::new();
+        cmd_list(&registry(true, false), &mut out);
+        let s = String::from_utf8(out).unwrap();
+        assert!(s.contains("alpha  a fake check") && s.contains("beta"));
+    }
+
+    #[test]
+    fn unknown_names_are_a_usage_error() {
+        let root = unique_temp_dir("cli-unknown").unwrap();
+        let err = cmd_run(
+            &registry(true, false),
+            &["gamma".into()],
+            Tier::Quick,
+            &root,
+            false,
+            &mut Vec::new(),
+        )
+        .unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        assert!(err.message().contains("`gamma`") && err.message().contains("alpha, beta"));
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    #[test]
+    fn run_all_then_some_merges_the_index() {
+        let root = unique_temp_dir("cli-run").unwrap();
+        let mut out = Vec::new();
+        assert!(cmd_run(&registry(true, false), &[], Tier::Quick, &root, false, &mut out).unwrap());
+        let s = String::from_utf8(out).unwrap();
+        assert!(s.contains("alpha") && s.contains("PASS") && s.contains("2/2 passed"));
+        assert!(root.join("alpha/metrics.json").is_file());
+        assert!(root.join("beta/report.md").is_file());
+
+        // Only beta, which now errors: exit status false, its old report stays, alpha is kept
+        // in the index from its metrics.json.
+        let before = std::fs::read_to_string(root.join("beta/report.md")).unwrap();
+        let mut out = Vec::new();
+        assert!(!cmd_run(
+            &registry(true, true),
+            &["beta".into()],
+            Tier::Quick,
+            &root,
+            false,
+            &mut out
+        )
+        .unwrap());
+        let s = String::from_utf8(out).unwrap();
+        assert!(s.contains("FAILED") && s.contains("diverged at step 7"));
+        assert_eq!(
+            std::fs::read_to_string(root.join("beta/report.md")).unwrap(),
+            before
+        );
+        let index = std::fs::read_to_string(root.join("index.md")).unwrap();
+        assert!(index.contains("[alpha](alpha/report.md)"));
+        assert!(index.contains("alpha verdict"));
+        assert!(index.contains("earlier run"));
+        assert!(index.contains("FAILED: solver failed: diverged at step 7"));
+
+        // A failing (not erroring) check: exit status false, pass false in metrics.json.
+        assert!(!cmd_run(
+            &registry(false, false),
+            &["alpha".into()],
+            Tier::Quick,
+            &root,
+            false,
+            &mut Vec::new()
+        )
+        .unwrap());
+        let m = MetricsFile::read(&root.join("alpha/metrics.json")).unwrap();
+        assert!(!m.pass);
+        let leftovers: Vec<_> = std::fs::read_dir(&root)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with('.'))
+            .collect();
+        assert!(leftovers.is_empty(), "{leftovers:?}");
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+}
