@@ -1,4 +1,7 @@
-pub fn placeholder() {}
+//! `sph-verify`: the verification harness of `sph-core`: canonical checks (each a
+//! [`check::Check`] registered in [`checks::registry`]), atomic reports with CSV tables, SVG
+//! plots and `metrics.json`, and the `sph-verify` CLI (`list`, `run`, `scene`).
+
 pub mod check;
 pub mod checks;
 pub mod exact;
