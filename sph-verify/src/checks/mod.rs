@@ -9,10 +9,12 @@
 use crate::check::Check;
 
 // One `pub mod <name>;` line per check module.
+pub mod consistency;
 
 /// All checks, in run order.
 pub fn registry() -> Vec<Box<dyn Check>> {
     vec![
         // One `Box::new(<name>::TheCheck),` line per check.
+        Box::new(consistency::Consistency),
     ]
 }
