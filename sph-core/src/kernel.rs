@@ -34,38 +34,32 @@ pub trait KernelShape: Copy + Send + Sync + 'static {
 pub struct CubicSpline;
 
 impl KernelShape for CubicSpline {
+    // Both pieces are evaluated and one selected (no unpredictable branch in neighbour loops).
     #[inline(always)]
     fn phi(&self, q: f64) -> f64 {
-        if q < 1.0 {
-            1.0 - 1.5 * q * q + 0.75 * q * q * q
-        } else if q < 2.0 {
-            let t = 2.0 - q;
-            0.25 * t * t * t
-        } else {
-            0.0
-        }
+        let inner = 1.0 - 1.5 * q * q + 0.75 * q * q * q;
+        let t = 2.0 - q;
+        let outer = 0.25 * t * t * t;
+        select_piece(q, inner, outer)
     }
     #[inline(always)]
     fn dphi(&self, q: f64) -> f64 {
-        if q < 1.0 {
-            -3.0 * q + 2.25 * q * q
-        } else if q < 2.0 {
-            let t = 2.0 - q;
-            -0.75 * t * t
-        } else {
-            0.0
-        }
+        let inner = -3.0 * q + 2.25 * q * q;
+        let t = 2.0 - q;
+        let outer = -0.75 * t * t;
+        select_piece(q, inner, outer)
     }
-    /// Both branches are evaluated and the result selected (the same values as `phi` and
-    /// `dphi`), so that loops over many pairs compile without branches and vectorise.
+    /// The same values as `phi` and `dphi`, in one evaluation without branches (loops over
+    /// many pairs vectorise).
     #[inline(always)]
     fn phi_dphi(&self, q: f64) -> (f64, f64) {
         let inner = (1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q);
         let t = 2.0 - q;
         let outer = (0.25 * t * t * t, -0.75 * t * t);
-        let (near, far) = (q < 1.0, q < 2.0);
-        let pick = |a: f64, b: f64| if near { a } else if far { b } else { 0.0 };
-        (pick(inner.0, outer.0), pick(inner.1, outer.1))
+        (
+            select_piece(q, inner.0, outer.0),
+            select_piece(q, inner.1, outer.1),
+        )
     }
     fn sigma(&self, dim: usize) -> f64 {
         match dim {
@@ -74,6 +68,18 @@ impl KernelShape for CubicSpline {
             3 => 1.0 / std::f64::consts::PI,
             _ => panic!("dimension {dim} is not supported"),
         }
+    }
+}
+
+/// The M4 spline's piece at `q`: `inner` on `[0, 1)`, `outer` on `[1, 2)`, zero beyond (and
+/// for NaN), as a select rather than a branch.
+#[inline(always)]
+fn select_piece(q: f64, inner: f64, outer: f64) -> f64 {
+    let far = if q < 2.0 { outer } else { 0.0 };
+    if q < 1.0 {
+        inner
+    } else {
+        far
     }
 }
 
