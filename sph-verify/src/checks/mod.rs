@@ -10,11 +10,13 @@ use crate::check::Check;
 
 // One `pub mod <name>;` line per check module.
 pub mod consistency;
+pub mod wave_speed;
 
 /// All checks, in run order.
 pub fn registry() -> Vec<Box<dyn Check>> {
     vec![
         // One `Box::new(<name>::TheCheck),` line per check.
         Box::new(consistency::Consistency),
+        Box::new(wave_speed::WaveSpeed),
     ]
 }
