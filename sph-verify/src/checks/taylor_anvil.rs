@@ -1,0 +1,775 @@
+//! Check `taylor_anvil`: validation against published results. A copper bar (L0 = 32.4 mm,
+//! R0 = 3.2 mm) hits a rigid frictionless wall at 227 m/s and is run to 80 us; its final
+//! length and mushroom radius are compared with converged finite-element results (Simo 1992,
+//! Zienkiewicz et al. 1998, Foulk et al. 2021): length 21.42-21.48 mm, radius 7.11-7.29 mm.
+//!
+//! Full 3D (the solver has no axisymmetric mode). The scene is `cases/taylor-anvil-3d.toml`
+//! (compiled in) with `dx = R0 / n`, the smoothing (constant scalar, tensor; fpm correction)
+//! and the hourglass control varied here.
+//!
+//! Definitions (the wall is the plane z = 0, the bar axis is z):
+//! * `length` = `max z - min z + dx` over all particles: the distance between the outermost
+//!   particle centres plus half a lattice spacing at each end (each particle is the centre of a
+//!   cell of width dx). This is the length compared with the reference. The bare centre
+//!   distance `max z - min z` is reported as `length_centres`.
+//! * `radius` = `max sqrt(x^2 + y^2) + dx/2` over the particles with `z < min z + dx` (within
+//!   one spacing of the lowest particle, i.e. of the wall): the outermost particle centre at the
+//!   wall plus half a spacing. This is the radius compared. The bare centre radius is reported as
+//!   `radius_centres`. Both are reported at t = 0 too, so the lattice's own bias is visible.
+//!
+//! Pass: every run completes with an energy-budget error `|E(t) - E(0)| / KE(0)` below
+//! [`ENERGY_TOL`] at every output; at Standard and Full also the validation target (length
+//! within [`LENGTH_TARGET`] and radius within [`RADIUS_TARGET`] of the band centres) for the
+//! tensor run at the finest resolution of the tier. The quick tier is a smoke test (a very
+//! coarse bar, R0/dx = 2), not the validation.
+
+use std::fmt::Write as _;
+use std::time::Instant;
+
+use sph_core::run::{build_solver, solver_config};
+use sph_core::scene::{Scene, SmoothingKind};
+
+use crate::check::{Cell, Check, CheckContext, CheckError, CheckReport, Table, Tier};
+use crate::plot::{self, ColourMode, Series};
+use crate::progress;
+use crate::report::{fmt_num, md_table};
+
+/// Energy-budget error bound (every output of every run).
+pub const ENERGY_TOL: f64 = 1e-8;
+/// Validation target: relative length error against the band centre.
+pub const LENGTH_TARGET: f64 = 0.01;
+/// Validation target: relative radius error against the band centre.
+pub const RADIUS_TARGET: f64 = 0.03;
+/// Hourglass-control coefficient of the hourglass runs.
+pub const HOURGLASS_ALPHA: f64 = 0.1;
+/// Reference final length band (mm).
+pub const LENGTH_BAND_MM: (f64, f64) = (21.42, 21.48);
+/// Reference final radius band (mm).
+pub const RADIUS_BAND_MM: (f64, f64) = (7.11, 7.29);
+/// Band centres (mm).
+pub const LENGTH_REF_MM: f64 = 21.45;
+/// Band centres (mm).
+pub const RADIUS_REF_MM: f64 = 7.20;
+
+const R0: f64 = 3.2e-3;
+const L0: f64 = 32.4e-3;
+const T_END: f64 = 80e-6;
+const CASE: &str = include_str!("../../../cases/taylor-anvil-3d.toml");
+
+/// The check.
+pub struct TaylorAnvil;
+
+#[derive(Clone, Copy, Debug)]
+struct Job {
+    /// `dx = R0 / n`.
+    n: usize,
+    smoothing: SmoothingKind,
+    hourglass: Option<f64>,
+}
+
+impl Job {
+    fn dx(&self) -> f64 {
+        R0 / self.n as f64
+    }
+    fn variant(&self) -> String {
+        let mut s = match self.smoothing {
+            SmoothingKind::ConstantScalar => "scalar".to_owned(),
+            SmoothingKind::Tensor => "tensor".to_owned(),
+            other => other.name().to_owned(),
+        };
+        if self.hourglass.is_some() {
+            s.push_str("_hg");
+        }
+        s
+    }
+}
+
+/// Geometry of one state (m).
+#[derive(Clone, Copy, Debug, Default)]
+struct Shape {
+    length: f64,
+    length_centres: f64,
+    radius: f64,
+    radius_centres: f64,
+}
+
+fn measure(x: &[sph_core::Vect<3>], dx: f64) -> Shape {
+    let zmin = x.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+    let zmax = x.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max);
+    let rc = x
+        .iter()
+        .filter(|p| p[2] < zmin + dx)
+        .map(|p| p[0].hypot(p[1]))
+        .fold(0.0, f64::max);
+    Shape {
+        length: zmax - zmin + dx,
+        length_centres: zmax - zmin,
+        radius: rc + 0.5 * dx,
+        radius_centres: rc,
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+struct Outcome {
+    particles: usize,
+    steps: u64,
+    wall: f64,
+    initial: Shape,
+    /// (t, shape, energy error) at each output.
+    history: Vec<(f64, Shape, f64)>,
+    eps_p_max: f64,
+    aspect_max: f64,
+    dt_min: f64,
+    /// Side view: (x, z) in mm and eps_p for |y| < dx.
+    side: Vec<(f64, f64)>,
+    side_eps: Vec<f64>,
+    error: Option<String>,
+}
+
+impl Outcome {
+    fn completed(&self) -> bool {
+        self.error.is_none()
+            && self
+                .history
+                .last()
+                .is_some_and(|h| (h.0 - T_END).abs() < 1e-9 * T_END)
+    }
+    fn final_shape(&self) -> Option<Shape> {
+        self.completed()
+            .then(|| self.history.last().map(|h| h.1))
+            .flatten()
+    }
+    fn energy_err(&self) -> f64 {
+        self.history.iter().map(|h| h.2).fold(0.0, f64::max)
+    }
+}
+
+fn scene_of(job: &Job) -> Result<Scene, String> {
+    let mut s = Scene::from_toml_str(CASE, "taylor-anvil-3d.toml").map_err(|e| e.to_string())?;
+    s.discretisation.dx = job.dx();
+    s.discretisation.smoothing = job.smoothing;
+    s.time.end = T_END;
+    s.time.output_every = None;
+    s.time.output_times = (1..=8).map(|k| k as f64 * 10e-6).collect();
+    s.validate().map_err(|e| e.to_string())?;
+    Ok(s)
+}
+
+fn run_job(job: &Job) -> Outcome {
+    let mut out = Outcome {
+        dt_min: f64::INFINITY,
+        ..Default::default()
+    };
+    let start = Instant::now();
+    let scene = match scene_of(job) {
+        Ok(s) => s,
+        Err(e) => {
+            out.error = Some(format!("scene: {e}"));
+            return out;
+        }
+    };
+    let mut config = solver_config(&scene);
+    config.hourglass = job.hourglass;
+    let (mut solver, _init) = match build_solver::<3>(&scene, config) {
+        Ok(x) => x,
+        Err(e) => {
+            out.error = Some(format!("setup: {e}"));
+            return out;
+        }
+    };
+    solver.discard_last_good();
+    out.particles = solver.len();
+    let dx = job.dx();
+    out.initial = measure(&solver.state.particles.x, dx);
+    let d0 = solver.diagnostics();
+    for t in scene.output_schedule() {
+        let mut dt_min = out.dt_min;
+        if let Err(e) = solver.advance_to(t, |s| dt_min = dt_min.min(s.dt_last)) {
+            out.error = Some(format!("solver: {e}"));
+            out.dt_min = dt_min;
+            break;
+        }
+        out.dt_min = dt_min;
+        let d = solver.diagnostics();
+        let err = (d.total - d0.total).abs() / d0.kinetic;
+        out.history.push((t, measure(&solver.state.particles.x, dx), err));
+        out.eps_p_max = d.eps_p_max;
+        out.aspect_max = out.aspect_max.max(d.aspect_max);
+    }
+    let p = &solver.state.particles;
+    for i in 0..p.len() {
+        if p.x[i][1].abs() < dx {
+            out.side.push((p.x[i][0] * 1e3, p.x[i][2] * 1e3));
+            out.side_eps
+                .push(solver.state.plastic.get(i).map_or(0.0, |s| s.eps_p));
+        }
+    }
+    out.steps = solver.state.step;
+    out.wall = start.elapsed().as_secs_f64();
+    out
+}
+
+struct Plan {
+    ns: Vec<usize>,
+    /// Resolutions of the hourglass-control runs (scalar and tensor).
+    hg: Vec<usize>,
+}
+
+fn plan(tier: Tier) -> Plan {
+    match tier {
+        Tier::Quick => Plan {
+            ns: vec![2],
+            hg: vec![],
+        },
+        Tier::Standard => Plan {
+            ns: vec![2, 3, 4],
+            hg: vec![3],
+        },
+        Tier::Full => Plan {
+            ns: vec![2, 3, 4, 6, 8],
+            hg: vec![4, 6],
+        },
+    }
+}
+
+fn jobs(plan: &Plan) -> Vec<Job> {
+    let mut v = Vec::new();
+    for &n in &plan.ns {
+        for smoothing in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
+            v.push(Job {
+                n,
+                smoothing,
+                hourglass: None,
+            });
+        }
+    }
+    for &n in &plan.hg {
+        for smoothing in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
+            v.push(Job {
+                n,
+                smoothing,
+                hourglass: Some(HOURGLASS_ALPHA),
+            });
+        }
+    }
+    v
+}
+
+impl Check for TaylorAnvil {
+    fn name(&self) -> &'static str {
+        "taylor_anvil"
+    }
+
+    fn description(&self) -> &'static str {
+        "Taylor anvil (validation): copper bar 32.4 x 3.2 mm at 227 m/s on a rigid frictionless \
+         wall, 3D, to 80 us; final length and mushroom radius against converged FE results \
+         (Simo 1992, Zienkiewicz et al. 1998, Foulk et al. 2021), scalar and tensor smoothing, \
+         against resolution and run time"
+    }
+
+    fn run(&self, ctx: &CheckContext) -> Result<CheckReport, CheckError> {
+        let plan = plan(ctx.tier);
+        let jobs = jobs(&plan);
+        let pb = progress::bar(jobs.len() as u64, "taylor_anvil", ctx.progress);
+        let mut runs = Vec::new();
+        for job in &jobs {
+            pb.set_message(format!("{} R0/dx={}", job.variant(), job.n));
+            runs.push((*job, run_job(job)));
+            pb.inc(1);
+        }
+        pb.finish_and_clear();
+        build_report(ctx.tier, &plan, &runs)
+    }
+}
+
+fn rel(x_mm: f64, r: f64) -> f64 {
+    (x_mm - r) / r
+}
+
+fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<CheckReport, CheckError> {
+    let mut rep = CheckReport::new("taylor_anvil", tier);
+    let mut md = String::new();
+    let c_l = {
+        let k: f64 = 117e9 / (3.0 * (1.0 - 2.0 * 0.35));
+        let g = 117e9 / (2.0 * 1.35);
+        ((k + 4.0 * g / 3.0) / 8930.0).sqrt()
+    };
+    let _ = writeln!(
+        md,
+        "Copper bar L0 = 32.4 mm, R0 = 3.2 mm, 227 m/s onto a rigid frictionless wall (penalty \
+         wall, `sph_core::contact`), run to 80 us. Material `copper-taylor`: rho0 = 8930, linear \
+         EOS K = 130 GPa (E = 117 GPa, nu = 0.35), G = 43.3 GPa, linear hardening Y0 = 400 MPa, \
+         H = 100 MPa. Reference (converged FE: Simo 1992, Zienkiewicz et al. 1998, Foulk et al. \
+         2021): final length {}-{} mm, final radius at the wall {}-{} mm; errors are against the \
+         band centres {LENGTH_REF_MM} and {RADIUS_REF_MM} mm.\n\n\
+         **Full 3D**: the solver has no axisymmetric mode, so the resolutions are coarse \
+         (R0/dx = {:?} at this tier). Square lattice, h = 1.3 dx, fpm correction, CFL 0.3, \
+         bulk viscosity linear 0.5, quadratic 1.0 (q = rho (0.5 c h |div v| + 1.0 h^2 \
+         (div v)^2) in compression), compatible energy update. Hourglass control off, and on \
+         (alpha = {HOURGLASS_ALPHA}) at R0/dx = {:?}.\n\n\
+         Nominal step count: c_L = {} m/s, dt = 0.3 x 1.3 dx / (c_L + 227 m/s), so 80 us takes \
+         {} steps at R0/dx = 4 with the initial h. Tensor smoothing shrinks h_min in the \
+         compressed mushroom (the kernel aspect ratio grows to tens), so its real step is many \
+         times smaller (see `steps` and `dt_min` below).\n",
+        LENGTH_BAND_MM.0,
+        LENGTH_BAND_MM.1,
+        RADIUS_BAND_MM.0,
+        RADIUS_BAND_MM.1,
+        plan.ns,
+        plan.hg,
+        fmt_num(c_l),
+        fmt_num((T_END / (0.3 * 1.3 * (R0 / 4.0) / (c_l + 227.0))).ceil()),
+    );
+    let _ = writeln!(
+        md,
+        "The lattice fills floor(L0/dx) layers, so its length at t = 0 is below L0 = {} mm when \
+         L0/dx is not whole (R0/dx = 4: 40 layers, 32.0 mm), and the lattice disk's area differs \
+         from pi R0^2 by a few per cent: a discretisation bias that the finer runs remove.\n",
+        fmt_num(L0 * 1e3)
+    );
+    md.push_str(
+        "**Definitions** (wall at z = 0, axis z). `length` = max z - min z + dx over all \
+         particles (outermost centres plus half a spacing at each end; at t = 0 it is the \
+         lattice's length, which is below L0 when L0/dx is not whole). `radius` = largest \
+         sqrt(x^2 + y^2) among the particles with z < min z + dx, plus dx/2 (outermost centre at \
+         the wall plus half a spacing). **These surface estimates are compared with the \
+         reference**; the bare centre values (`*_centres`) are listed too. At coarse dx the two \
+         bracket the surface and differ by dx/2 = 16 % of R0 at R0/dx = 3.\n\n",
+    );
+    let _ = writeln!(
+        md,
+        "**Pass** = every run completes with energy-budget error |E(t) - E(0)| / KE(0) < \
+         {ENERGY_TOL:e} at every output{}.\n",
+        if tier == Tier::Quick {
+            "; the quick tier (R0/dx = 2) is a smoke test, not the validation: the targets are \
+             reported but not required"
+        } else {
+            "; and the validation target for the tensor run at the finest resolution: length \
+             within 1 %, radius within 3 % of the band centres"
+        }
+    );
+
+    let mut table = Table::new(
+        "runs",
+        &[
+            "variant",
+            "R0_over_dx",
+            "dx_mm",
+            "particles",
+            "steps",
+            "dt_min_s",
+            "wall_s",
+            "status",
+            "length_t0_mm",
+            "radius_t0_mm",
+            "final_length_mm",
+            "final_length_centres_mm",
+            "length_rel_err",
+            "final_radius_mm",
+            "final_radius_centres_mm",
+            "radius_rel_err",
+            "eps_p_max",
+            "aspect_max",
+            "energy_err",
+        ],
+    );
+    let mut hist = Table::new(
+        "history",
+        &[
+            "variant",
+            "R0_over_dx",
+            "t_us",
+            "length_mm",
+            "radius_mm",
+            "energy_err",
+        ],
+    );
+    let mut rows = Vec::new();
+    let mut e_max = 0.0f64;
+    let mut failed = Vec::new();
+    for (job, o) in runs {
+        let fs = o.final_shape();
+        let num = |f: &dyn Fn(&Shape) -> f64| -> Cell {
+            fs.map_or(
+                Cell::Failed(o.error.clone().unwrap_or_else(|| "incomplete".into())),
+                |s| Cell::Num(f(&s)),
+            )
+        };
+        let status = match &o.error {
+            None if o.completed() => "ok".to_owned(),
+            None => "failed: incomplete".to_owned(),
+            Some(e) => format!("failed: {e}"),
+        };
+        if !o.completed() {
+            failed.push(format!("{} R0/dx={}", job.variant(), job.n));
+        }
+        e_max = e_max.max(o.energy_err());
+        table.push(vec![
+            job.variant().into(),
+            job.n.into(),
+            (job.dx() * 1e3).into(),
+            o.particles.into(),
+            o.steps.into(),
+            if o.dt_min.is_finite() {
+                o.dt_min.into()
+            } else {
+                Cell::Failed("no step".into())
+            },
+            o.wall.into(),
+            status.clone().into(),
+            (o.initial.length * 1e3).into(),
+            (o.initial.radius * 1e3).into(),
+            num(&|s| s.length * 1e3),
+            num(&|s| s.length_centres * 1e3),
+            num(&|s| rel(s.length * 1e3, LENGTH_REF_MM)),
+            num(&|s| s.radius * 1e3),
+            num(&|s| s.radius_centres * 1e3),
+            num(&|s| rel(s.radius * 1e3, RADIUS_REF_MM)),
+            o.eps_p_max.into(),
+            o.aspect_max.into(),
+            o.energy_err().into(),
+        ]);
+        for (t, s, e) in &o.history {
+            hist.push(vec![
+                job.variant().into(),
+                job.n.into(),
+                (t * 1e6).into(),
+                (s.length * 1e3).into(),
+                (s.radius * 1e3).into(),
+                (*e).into(),
+            ]);
+        }
+        let f = |g: &dyn Fn(&Shape) -> f64| fs.map_or("failed".to_owned(), |s| fmt_num(g(&s)));
+        rows.push(vec![
+            job.variant(),
+            job.n.to_string(),
+            o.particles.to_string(),
+            o.steps.to_string(),
+            fmt_num(o.wall),
+            format!(
+                "{} / {}",
+                fmt_num(o.initial.length * 1e3),
+                fmt_num(o.initial.radius * 1e3)
+            ),
+            f(&|s| s.length * 1e3),
+            f(&|s| 100.0 * rel(s.length * 1e3, LENGTH_REF_MM)),
+            f(&|s| s.radius * 1e3),
+            f(&|s| s.radius_centres * 1e3),
+            f(&|s| 100.0 * rel(s.radius * 1e3, RADIUS_REF_MM)),
+            fmt_num(o.eps_p_max),
+            fmt_num(o.aspect_max),
+            fmt_num(o.energy_err()),
+            status,
+        ]);
+    }
+    md.push_str("## Runs\n\n");
+    md.push_str(&md_table(
+        &[
+            "variant",
+            "R0/dx",
+            "particles",
+            "steps",
+            "wall s",
+            "t=0 length / radius mm",
+            "final length mm",
+            "length err %",
+            "final radius mm",
+            "radius (centres) mm",
+            "radius err %",
+            "eps_p max",
+            "aspect max",
+            "energy err",
+            "status",
+        ],
+        &rows,
+    ));
+    md.push('\n');
+
+    // Headline metrics: finest completed main run per variant.
+    let finest = plan.ns.iter().copied().max().unwrap_or(0);
+    let mut target_lines = Vec::new();
+    let mut target_met = false;
+    for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
+        let Some((job, o)) = runs
+            .iter()
+            .find(|(j, _)| j.n == finest && j.smoothing == sm && j.hourglass.is_none())
+        else {
+            continue;
+        };
+        let key = job.variant();
+        rep.metric(format!("{key}_energy_err"), o.energy_err());
+        rep.metric(format!("{key}_wall_s"), o.wall);
+        if let Some(s) = o.final_shape() {
+            let (l, r) = (s.length * 1e3, s.radius * 1e3);
+            let (el, er) = (rel(l, LENGTH_REF_MM), rel(r, RADIUS_REF_MM));
+            rep.metric(format!("{key}_final_length_mm"), l);
+            rep.metric(format!("{key}_final_radius_mm"), r);
+            rep.metric(format!("{key}_final_radius_centres_mm"), s.radius_centres * 1e3);
+            rep.metric(format!("{key}_length_rel_err"), el);
+            rep.metric(format!("{key}_radius_rel_err"), er);
+            let met = el.abs() <= LENGTH_TARGET && er.abs() <= RADIUS_TARGET;
+            if sm == SmoothingKind::Tensor {
+                target_met = met;
+            }
+            target_lines.push(format!(
+                "{key} (R0/dx = {finest}): length {} mm ({:+.1} %), radius {} mm ({:+.1} %): target {}",
+                fmt_num(l),
+                100.0 * el,
+                fmt_num(r),
+                100.0 * er,
+                if met { "met" } else { "NOT met" }
+            ));
+        } else {
+            target_lines.push(format!("{key} (R0/dx = {finest}): run failed"));
+        }
+    }
+    rep.metric("runs_total", runs.len() as f64);
+    rep.metric("runs_failed", failed.len() as f64);
+    rep.metric("energy_err_max", e_max);
+    rep.metric("validation_target_met", if target_met { 1.0 } else { 0.0 });
+    rep.metric("finest_r0_over_dx", finest as f64);
+
+    md.push_str("## Validation target\n\n");
+    for l in &target_lines {
+        let _ = writeln!(md, "* {l}");
+    }
+    let _ = writeln!(
+        md,
+        "\nTarget (at the finest resolution run): length within {} %, radius within {} % of the \
+         band centres. {}\n",
+        100.0 * LENGTH_TARGET,
+        100.0 * RADIUS_TARGET,
+        if target_met {
+            "The tensor run meets it."
+        } else {
+            "The tensor run does **not** meet it at the resolutions run here."
+        }
+    );
+
+    // Caveats: how much of the agreement the resolution can support.
+    {
+        let final_r = |n: usize, sm: SmoothingKind, hg: bool| {
+            runs.iter()
+                .find(|(j, _)| j.n == n && j.smoothing == sm && j.hourglass.is_some() == hg)
+                .and_then(|(_, o)| o.final_shape())
+                .map(|s| s.radius * 1e3)
+        };
+        let mut ns = plan.ns.clone();
+        ns.sort_unstable();
+        md.push_str("**Caveats.** ");
+        let _ = write!(
+            md,
+            "At R0/dx = {finest} the radius definition alone carries +-dx/2 = {} mm ({} % of the \
+             reference radius): the centre and surface estimates bracket the reference band \
+             by that much. ",
+            fmt_num(0.5 * R0 / finest.max(1) as f64 * 1e3),
+            fmt_num(50.0 * R0 / finest.max(1) as f64 * 1e3 / RADIUS_REF_MM)
+        );
+        if ns.len() >= 2 {
+            let (a, b) = (ns[ns.len() - 2], ns[ns.len() - 1]);
+            for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
+                if let (Some(ra), Some(rb)) = (final_r(a, sm, false), final_r(b, sm, false)) {
+                    let _ = write!(
+                        md,
+                        "{} radius changes by {} % from R0/dx = {a} to {b}. ",
+                        if sm == SmoothingKind::Tensor {
+                            "The tensor"
+                        } else {
+                            "The scalar"
+                        },
+                        fmt_num(100.0 * (rb - ra) / RADIUS_REF_MM)
+                    );
+                }
+            }
+        }
+        for &n in &plan.hg {
+            for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
+                if let (Some(r0), Some(r1)) = (final_r(n, sm, false), final_r(n, sm, true)) {
+                    let _ = write!(
+                        md,
+                        "Hourglass control (alpha = {HOURGLASS_ALPHA}) changes the {} radius at \
+                         R0/dx = {n} by {} %. ",
+                        if sm == SmoothingKind::Tensor {
+                            "tensor"
+                        } else {
+                            "scalar"
+                        },
+                        fmt_num(100.0 * (r1 - r0) / RADIUS_REF_MM)
+                    );
+                }
+            }
+        }
+        md.push_str(
+            "So the radius is not converged at these resolutions: a target met here is \
+             agreement at one coarse resolution, not a converged validation; the length is less \
+             sensitive (the lattice's own t = 0 length is 1.2 % short of L0 at R0/dx = 3 and 4).\n\n",
+        );
+    }
+
+    // Plots against dx and run time.
+    let series = |g: &dyn Fn(&Shape) -> f64, xf: &dyn Fn(&Job, &Outcome) -> f64| -> Vec<Series> {
+        let mut out = Vec::new();
+        for (sm, hg) in [
+            (SmoothingKind::ConstantScalar, false),
+            (SmoothingKind::Tensor, false),
+            (SmoothingKind::ConstantScalar, true),
+            (SmoothingKind::Tensor, true),
+        ] {
+            let pts: Vec<(f64, f64)> = runs
+                .iter()
+                .filter(|(j, _)| j.smoothing == sm && j.hourglass.is_some() == hg)
+                .filter_map(|(j, o)| o.final_shape().map(|s| (xf(j, o), g(&s))))
+                .collect();
+            if !pts.is_empty() {
+                let label = runs
+                    .iter()
+                    .find(|(j, _)| j.smoothing == sm && j.hourglass.is_some() == hg)
+                    .map_or(String::new(), |(j, _)| j.variant());
+                out.push(Series::new(label, pts));
+            }
+        }
+        out
+    };
+    let dx_of = |j: &Job, _: &Outcome| j.dx() * 1e3;
+    let wall_of = |_: &Job, o: &Outcome| o.wall;
+    let dxs: Vec<f64> = plan.ns.iter().map(|&n| R0 / n as f64 * 1e3).collect();
+    let (dlo, dhi) = (
+        dxs.iter().copied().fold(f64::INFINITY, f64::min),
+        dxs.iter().copied().fold(0.0, f64::max),
+    );
+    let walls: Vec<f64> = runs.iter().map(|(_, o)| o.wall).filter(|w| *w > 0.0).collect();
+    let (wlo, whi) = (
+        walls.iter().copied().fold(f64::INFINITY, f64::min).min(1e9),
+        walls.iter().copied().fold(0.0, f64::max).max(1e-9),
+    );
+    for (what, g, band, xlabel, xf, lo, hi) in [
+        (
+            "length",
+            (|s: &Shape| s.length * 1e3) as fn(&Shape) -> f64,
+            LENGTH_BAND_MM,
+            "dx (mm)",
+            &dx_of as &dyn Fn(&Job, &Outcome) -> f64,
+            dlo,
+            dhi,
+        ),
+        (
+            "radius",
+            |s: &Shape| s.radius * 1e3,
+            RADIUS_BAND_MM,
+            "dx (mm)",
+            &dx_of,
+            dlo,
+            dhi,
+        ),
+        (
+            "length",
+            |s: &Shape| s.length * 1e3,
+            LENGTH_BAND_MM,
+            "wall time (s)",
+            &wall_of,
+            wlo,
+            whi,
+        ),
+        (
+            "radius",
+            |s: &Shape| s.radius * 1e3,
+            RADIUS_BAND_MM,
+            "wall time (s)",
+            &wall_of,
+            wlo,
+            whi,
+        ),
+    ] {
+        let mut s = series(&g, xf);
+        s.push(Series::new(
+            "reference band low",
+            vec![(lo, band.0), (hi, band.0)],
+        ));
+        s.push(Series::new(
+            "reference band high",
+            vec![(lo, band.1), (hi, band.1)],
+        ));
+        let suffix = if xlabel.starts_with("dx") { "dx" } else { "wall" };
+        let name = format!("{what}_vs_{suffix}");
+        let svg = plot::linear(
+            &format!("final {what} (mm) against {xlabel}, reference band"),
+            xlabel,
+            &format!("final {what} (mm)"),
+            &s,
+        )?;
+        rep.plot(name, svg);
+    }
+
+    // Final shape, scalar beside tensor, at the finest resolution.
+    let sc = runs.iter().find(|(j, _)| {
+        j.n == finest && j.smoothing == SmoothingKind::ConstantScalar && j.hourglass.is_none()
+    });
+    let te = runs
+        .iter()
+        .find(|(j, _)| j.n == finest && j.smoothing == SmoothingKind::Tensor && j.hourglass.is_none());
+    if let (Some((ja, a)), Some((_, b))) = (sc, te) {
+        if !a.side.is_empty() && !b.side.is_empty() {
+            let hi = a
+                .side_eps
+                .iter()
+                .chain(&b.side_eps)
+                .copied()
+                .fold(0.0f64, f64::max)
+                .max(1e-6);
+            let mode = ColourMode::Continuous { min: 0.0, max: hi };
+            let (w, h) = (420u32, 560u32);
+            let scale = (f64::from(h) * 0.8 / 25.0).min(f64::from(w) * 0.8 / 18.0);
+            let rad = (0.45 * ja.dx() * 1e3 * scale).round().max(1.0) as u32;
+            let ti = "x-z side view (|y| < dx, mm), eq. plastic strain";
+            let pa = plot::scatter_particles(ti, &a.side, &a.side_eps, mode, w, h, rad);
+            let pb = plot::scatter_particles(ti, &b.side, &b.side_eps, mode, w, h, rad);
+            rep.plot(
+                "final_shape",
+                plot::side_by_side(
+                    &pa,
+                    &pb,
+                    &format!("scalar h, t = 80 us, R0/dx = {finest}"),
+                    &format!("tensor h, t = 80 us, R0/dx = {finest}"),
+                ),
+            );
+        }
+    }
+    md.push_str("## Figures\n\n");
+    for name in [
+        "length_vs_dx",
+        "radius_vs_dx",
+        "length_vs_wall",
+        "radius_vs_wall",
+        "final_shape",
+    ] {
+        if rep.plots.iter().any(|p| p.name == name) {
+            let _ = writeln!(md, "![{name}]({name}.svg)\n");
+        }
+    }
+    md.push_str(
+        "Tables: `runs.csv` (one row per run; a failed run is a row marked failed), \
+         `history.csv` (length and radius every 10 us).\n",
+    );
+    rep.md(md);
+    rep.table(table);
+    rep.table(hist);
+
+    let energy_ok = e_max < ENERGY_TOL;
+    let validation_needed = tier != Tier::Quick;
+    let pass = failed.is_empty() && energy_ok && (!validation_needed || target_met);
+    let verdict = format!(
+        "{} of {} runs completed, energy error max {}{}; {}{}",
+        runs.len() - failed.len(),
+        runs.len(),
+        fmt_num(e_max),
+        if energy_ok { "" } else { " (above tolerance)" },
+        target_lines.join("; "),
+        if validation_needed {
+            ""
+        } else {
+            " (quick tier: smoke test, target not required)"
+        }
+    );
+    rep.verdict(pass, verdict);
+    Ok(rep)
+}
