@@ -10,6 +10,7 @@ use crate::check::Check;
 
 // One `pub mod <name>;` line per check module.
 pub mod consistency;
+pub mod energy;
 pub mod taylor_anvil;
 pub mod wave_speed;
 
@@ -20,5 +21,6 @@ pub fn registry() -> Vec<Box<dyn Check>> {
         Box::new(consistency::Consistency),
         Box::new(taylor_anvil::TaylorAnvil),
         Box::new(wave_speed::WaveSpeed),
+        Box::new(energy::Energy),
     ]
 }
