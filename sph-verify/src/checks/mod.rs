@@ -10,7 +10,9 @@ use crate::check::Check;
 
 // One `pub mod <name>;` line per check module.
 pub mod consistency;
+pub mod energy;
 pub mod impact;
+pub mod taylor_anvil;
 pub mod wave_speed;
 
 /// All checks, in run order.
@@ -18,7 +20,9 @@ pub fn registry() -> Vec<Box<dyn Check>> {
     vec![
         // One `Box::new(<name>::TheCheck),` line per check.
         Box::new(consistency::Consistency),
+        Box::new(taylor_anvil::TaylorAnvil),
         Box::new(wave_speed::WaveSpeed),
+        Box::new(energy::Energy),
         Box::new(impact::Impact),
     ]
 }
