@@ -19,11 +19,11 @@ pub mod neighbours;
 pub mod operator;
 pub mod output;
 pub mod particles;
-pub mod scene;
 pub mod run;
+pub mod scene;
 pub mod sfc;
-pub mod solver;
 pub mod smoothing;
+pub mod solver;
 pub mod testsets;
 
 pub use domain::Domain;

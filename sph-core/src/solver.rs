@@ -14,8 +14,10 @@
 //! energy is conserved to round-off, whatever the time step. The drift moves positions with
 //! `v^{n+1/2}`; density (`drho/dt = -rho tr L`, integrated exactly for a constant `L` over the
 //! step), deviatoric stress and smoothing advance with `L(v^{n+1/2})`.
-//! The `Explicit` energy update (`u += dt S : L(v^{n+1/2}) / m` once per step) is kept only to
-//! show the difference: its energy error is O(dt^2).
+//! The `Explicit` energy update (`u += dt S^n : L(v^{n+1/2}) / m` once per step, with the
+//! stress at the start of the step) is kept only to show the difference: its energy error is
+//! first order in dt (measured by the `energy` check: order 1.00), because the kicks use the
+//! mean of the forces at both ends of the step while it books the start-of-step stress.
 
 use nalgebra::Matrix3;
 use rayon::prelude::*;
@@ -40,7 +42,8 @@ pub enum EnergyUpdate {
     /// Compatible: exact energy balance per half kick (the default).
     #[default]
     Compatible,
-    /// Once per step with the mid-step velocity gradient: O(dt^2) energy error.
+    /// Once per step with the start-of-step stress and the mid-step velocity gradient: a
+    /// first-order (O(dt)) energy error, shown for comparison only.
     Explicit,
 }
 
@@ -1017,7 +1020,7 @@ mod tests {
     }
 
     #[test]
-    fn explicit_update_drifts_at_second_order() {
+    fn explicit_update_does_not_conserve_energy_to_round_off() {
         let cfg = SolverConfig {
             energy_update: EnergyUpdate::Explicit,
             operator: OperatorConfig {

@@ -5,6 +5,7 @@
 pub mod check;
 pub mod checks;
 pub mod exact;
+pub mod linear_stability;
 pub mod plot;
 pub mod progress;
 pub mod report;

@@ -26,7 +26,10 @@ pub fn run_scene(path: &Path, out_dir: &Path, progress: bool) -> Result<(), Stri
         1 => run_dim::<1>(&scene, out_dir, progress),
         2 => run_dim::<2>(&scene, out_dir, progress),
         3 => run_dim::<3>(&scene, out_dir, progress),
-        d => Err(format!("{}: field `scene.dimension`: {d} is not 1, 2 or 3", scene.source)),
+        d => Err(format!(
+            "{}: field `scene.dimension`: {d} is not 1, 2 or 3",
+            scene.source
+        )),
     }
 }
 
@@ -44,7 +47,13 @@ pub fn energy_rel_err(d: &Diagnostics, d0: &Diagnostics) -> f64 {
 }
 
 fn csv_row(d: &Diagnostics, d0: &Diagnostics) -> String {
-    let f = |x: f64| if x.is_finite() { format!("{x:e}") } else { "failed".to_owned() };
+    let f = |x: f64| {
+        if x.is_finite() {
+            format!("{x:e}")
+        } else {
+            "failed".to_owned()
+        }
+    };
     let mut s = String::new();
     let vals = [
         d.t,
@@ -170,7 +179,10 @@ fn run_dim<const D: usize>(scene: &Scene, out_dir: &Path, progress: bool) -> Res
     });
     let mut files: Vec<(&str, String)> = vec![
         ("timeseries.csv", ts),
-        ("metrics.json", serde_json::to_string_pretty(&json).unwrap_or_default()),
+        (
+            "metrics.json",
+            serde_json::to_string_pretty(&json).unwrap_or_default(),
+        ),
     ];
     if err.is_some() {
         if let Some(good) = &solver.last_good {
@@ -193,13 +205,19 @@ fn run_dim<const D: usize>(scene: &Scene, out_dir: &Path, progress: bool) -> Res
             );
             Ok(())
         }
-        Some(e) => Err(format!("{}: run stopped: {e} (last good state written)", scene.name)),
+        Some(e) => Err(format!(
+            "{}: run stopped: {e} (last good state written)",
+            scene.name
+        )),
     }
 }
 
 /// Write `files` into a temporary sibling of `dest`, then replace `dest` with it.
 fn write_atomically(dest: &Path, files: &[(&str, String)]) -> std::io::Result<()> {
-    let parent = dest.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    let parent = dest
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."));
     fs::create_dir_all(&parent)?;
     let name = dest.file_name().and_then(|n| n.to_str()).unwrap_or("scene");
     let tmp = parent.join(format!(".tmp-{name}-{}", std::process::id()));

@@ -12,6 +12,9 @@ use crate::check::Check;
 pub mod consistency;
 pub mod energy;
 pub mod impact;
+pub mod linear_stability;
+pub mod plate_impact_1d;
+pub mod stability;
 pub mod taylor_anvil;
 pub mod wave_speed;
 
@@ -20,9 +23,12 @@ pub fn registry() -> Vec<Box<dyn Check>> {
     vec![
         // One `Box::new(<name>::TheCheck),` line per check.
         Box::new(consistency::Consistency),
-        Box::new(taylor_anvil::TaylorAnvil),
         Box::new(wave_speed::WaveSpeed),
         Box::new(energy::Energy),
+        Box::new(linear_stability::LinearStability),
+        Box::new(plate_impact_1d::PlateImpact1d),
         Box::new(impact::Impact),
+        Box::new(taylor_anvil::TaylorAnvil),
+        Box::new(stability::Stability),
     ]
 }
