@@ -303,21 +303,29 @@ impl<const D: usize> CorrectedOperator<D> {
     /// The adjoint of `velocity_gradient`: `out_n = sum_{i : n in N(i)} S_i (V_n g_in)`.
     /// With `S_i = V_i sigma_i` the variational force is `F_n = -out_n` (eq. 16).
     ///
-    /// Every `out_n` is the sum of its terms `S_i (V_n g_in)` in increasing order of the owner
-    /// `i`, whatever the number of threads. The work is split into one contiguous band of
-    /// particles per thread; in its band, a particle whose owners all lie in the band is
-    /// accumulated by scattering the band's pair weights in pair order (streaming through
-    /// `gv`), any other by gathering along its transposed list. Both visit the terms in the
-    /// same order, so the result does not depend on the split.
+    /// Every `out_n` is the sum of its terms `S_i (V_n g_in)` taken in increasing order of the
+    /// owner `i`, whatever the number of threads. The particles are split into one contiguous
+    /// band per thread. A band scatters the terms of its own owners onto its own particles,
+    /// streaming through `gv` in pair order; a particle with owners in earlier (later) bands
+    /// first (then) gathers those terms along its transposed list, so each sum still runs
+    /// through its owners in increasing order and the result does not depend on the split.
     pub fn apply_transpose(&self, s: &[Mat<D>], out: &mut [Vect<D>]) {
         let nl = &self.nl;
         let n = nl.len();
         assert_eq!(out.len(), n);
         assert_eq!(s.len(), n);
-        if n == 0 {
+        let term = |t: usize| s[nl.t_owner[t] as usize] * self.gv[nl.t_pair[t] as usize];
+        let bands = rayon::current_num_threads().clamp(1, n.div_ceil(1024).max(1));
+        if bands == 1 {
+            out.fill(Vect::<D>::zeros());
+            for (i, si) in s.iter().enumerate() {
+                let range = nl.offsets[i]..nl.offsets[i + 1];
+                for (&j, g) in nl.j[range.clone()].iter().zip(&self.gv[range]) {
+                    out[j as usize] += si * g;
+                }
+            }
             return;
         }
-        let bands = rayon::current_num_threads().clamp(1, n.div_ceil(1024).max(1));
         let mut slices = Vec::with_capacity(bands);
         let mut rest: &mut [Vect<D>] = out;
         for b in 0..bands {
@@ -327,32 +335,37 @@ impl<const D: usize> CorrectedOperator<D> {
             rest = tail;
         }
         slices.into_par_iter().for_each(|(lo, hi, out)| {
-            // Particles of the band whose owners all lie in the band.
-            let inside: Vec<bool> = (lo..hi)
-                .map(|m| {
-                    let (a, b) = (nl.t_offsets[m], nl.t_offsets[m + 1]);
-                    a == b || (nl.t_owner[a] as usize >= lo && (nl.t_owner[b - 1] as usize) < hi)
-                })
-                .collect();
+            let len = hi - lo;
+            // Terms of owners in earlier bands (they come first in each sum).
             out.fill(Vect::<D>::zeros());
+            for (m, o) in (lo..hi).zip(out.iter_mut()) {
+                for t in nl.t_offsets[m]..nl.t_offsets[m + 1] {
+                    if nl.t_owner[t] as usize >= lo {
+                        break;
+                    }
+                    *o += term(t);
+                }
+            }
+            // The band's own owners, scattered in pair order; targets outside the band go to
+            // a sink slot (a select, not a branch).
+            let mut sink = Vect::<D>::zeros();
             for i in lo..hi {
                 let si = &s[i];
                 let range = nl.offsets[i]..nl.offsets[i + 1];
                 for (&j, g) in nl.j[range.clone()].iter().zip(&self.gv[range]) {
-                    let j = j as usize;
-                    if j >= lo && j < hi && inside[j - lo] {
-                        out[j - lo] += si * g;
-                    }
+                    let k = (j as usize).wrapping_sub(lo);
+                    let target = if k < len { &mut out[k] } else { &mut sink };
+                    *target += si * g;
                 }
             }
+            // Terms of owners in later bands.
             for (m, o) in (lo..hi).zip(out.iter_mut()) {
-                if !inside[m - lo] {
-                    let range = nl.t_offsets[m]..nl.t_offsets[m + 1];
-                    let mut acc = Vect::<D>::zeros();
-                    for (&p, &i) in nl.t_pair[range.clone()].iter().zip(&nl.t_owner[range]) {
-                        acc += s[i as usize] * self.gv[p as usize];
+                let (a, b) = (nl.t_offsets[m], nl.t_offsets[m + 1]);
+                if a < b && nl.t_owner[b - 1] as usize >= hi {
+                    let first = a + nl.t_owner[a..b].partition_point(|&i| (i as usize) < hi);
+                    for t in first..b {
+                        *o += term(t);
                     }
-                    *o = acc;
                 }
             }
         });
