@@ -204,12 +204,16 @@ impl Variant {
             None => "no viscosity".to_owned(),
             Some(v) => format!("q {}/{}", fmt_num(v.linear), fmt_num(v.quadratic)),
         };
+        let hg = match self.hourglass {
+            Some(a) => format!(", hourglass {}", fmt_num(a)),
+            None => String::new(),
+        };
         let base = if *self == Self::BASELINE {
             " (baseline)"
         } else {
             ""
         };
-        format!("{s}, h = {} dx, {q}{base}", fmt_num(self.eta))
+        format!("{s}, h = {} dx, {q}{hg}{base}", fmt_num(self.eta))
     }
 }
 
@@ -267,6 +271,8 @@ struct Plateau {
     stress: f64,
     density: f64,
     velocity: f64,
+    /// Deviatoric stress `s_xx` (Pa).
+    sxx: f64,
     /// Particles in the window.
     count: usize,
 }
@@ -280,6 +286,8 @@ struct Profile {
     rho: Vec<f64>,
     /// Particle velocity in the frame of the undisturbed plate, `V/2 + v_x`.
     u: Vec<f64>,
+    /// Deviatoric stress `s_xx` (Pa).
+    sxx: Vec<f64>,
 }
 
 /// `P_x = p - s_xx` of particle `i` at the last force evaluation (viscous pressure excluded).
@@ -303,6 +311,11 @@ impl Profile {
             out.stress.push(longitudinal_stress(solver, i));
             out.rho.push(p.rho[i]);
             out.u.push(0.5 * speed + p.v[i][0]);
+            out.sxx.push(if solver.state.s.is_empty() {
+                0.0
+            } else {
+                solver.state.s[i][(0, 0)]
+            });
         }
         out
     }
@@ -358,6 +371,7 @@ impl Profile {
                 p.stress += self.stress[k];
                 p.density += self.rho[k];
                 p.velocity += self.u[k];
+                p.sxx += self.sxx.get(k).copied().unwrap_or(0.0);
                 p.count += 1;
             }
         }
@@ -368,6 +382,7 @@ impl Profile {
         p.stress /= c;
         p.density /= c;
         p.velocity /= c;
+        p.sxx /= c;
         Some(p)
     }
 }
@@ -729,7 +744,7 @@ fn plan(tier: Tier, cases: &[Case]) -> Plan {
         },
     ];
     // The headline case has the narrowest HEL plateau (5 % of the plate at t2), so it gets
-    // one resolution more than the others in the Standard and Full tiers.
+    // one resolution more than the others in the Full tier.
     let per_case = |base: &[usize], extra: &[usize]| -> Vec<Vec<usize>> {
         cases
             .iter()
@@ -749,7 +764,7 @@ fn plan(tier: Tier, cases: &[Case]) -> Plan {
             variants: vec![],
         },
         Tier::Standard => Plan {
-            resolutions: per_case(&[200, 400, 800], &[1600]),
+            resolutions: per_case(&[200, 400, 800, 1600], &[]),
             variant_n: 800,
             variants,
         },
@@ -904,9 +919,11 @@ fn results_table(runs: &[Outcome]) -> Table {
         "hel_stress_pa",
         "hel_density",
         "hel_velocity_m_s",
+        "hel_sxx_pa",
         "final_stress_pa",
         "final_density",
         "final_velocity_m_s",
+        "final_sxx_pa",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -948,9 +965,11 @@ fn results_table(runs: &[Outcome]) -> Table {
             opt_cell(r.hel.map(|p| p.stress)),
             opt_cell(r.hel.map(|p| p.density)),
             opt_cell(r.hel.map(|p| p.velocity)),
+            opt_cell(r.hel.map(|p| p.sxx)),
             opt_cell(r.fin.map(|p| p.stress)),
             opt_cell(r.fin.map(|p| p.density)),
             opt_cell(r.fin.map(|p| p.velocity)),
+            opt_cell(r.fin.map(|p| p.sxx)),
         ];
         for (_, v) in r.err.all() {
             row.push(opt_cell(v));
@@ -1234,6 +1253,13 @@ fn build_report(
             }
         }
         rep.metric(format!("{key}_hel_width_dx"), r.hel_width_dx);
+        if let Some(f) = r.fin {
+            let sxx = exacts[ci].plastic().behind.deviatoric_stress_xx;
+            rep.metric(
+                format!("{key}_final_deviator_rel_err"),
+                ((f.sxx - sxx) / sxx).abs(),
+            );
+        }
         rep.metric(format!("{key}_odd_even_velocity"), r.odd_even_velocity);
         rep.metric(format!("{key}_particles_per_plate"), n as f64);
         if ci == hi {
@@ -1335,7 +1361,7 @@ fn build_report(
         symmetry_max,
     );
     md.push_str(
-        "## Plots\n\nProfiles at t2 (right plate, x from the interface; the exact solution as a \
+        "## What the plots show\n\nProfiles at t2 (right plate, x from the interface; the exact solution as a \
          step line): the whole plate at the finest resolution, and the two waves at every \
          resolution. Errors against dx and against wall time (log-log), per case.\n\n",
     );
@@ -1501,8 +1527,9 @@ fn intro_md(md: &mut String, plan: &Plan, cases: &[Case], elapsed: f64) {
         mg.strength
     );
     md.push_str(
-        "Choices. `h = 1.3 dx` is the project's standard (DESIGN §5); 1.1 to 1.5 dx changes the \
-         HEL error at N = 400 by less than a third. With `fpm` in 1D every particle, the free \
+        "Choices. `h = 1.3 dx` is the project's standard (DESIGN §5); h = 1.1-1.5 dx changes \
+         little (measured while setting up this check, quadratic viscosity only, N = 400, \
+         800 m/s paper steel: HEL error 6.5-9 % against 8 % at 1.3 dx). With `fpm` in 1D every particle, the free \
          rear surfaces included, has a well-conditioned correction (`fallbacks` in \
          results.csv). **Viscosity**: the shocks need it (without it the profiles ring and the \
          plastic-wave speed does not converge, see the variants), but the linear term is a \
@@ -1632,6 +1659,11 @@ fn finest_md(md: &mut String, cases: &[Case], exacts: &[Exact], finest: &[Option
                 opt_num(r.fin.map(|p| p.velocity)),
                 pct(r.err.final_velocity)
             ),
+            format!(
+                "{} (exact {})",
+                opt_num(r.fin.map(|p| p.sxx * 1e-9)),
+                fmt_num(pl.behind.deviatoric_stress_xx * 1e-9)
+            ),
             format!("{} / {}", fmt_num(pre.speed), fmt_num(pl.speed)),
             fmt_num(r.hel_width_dx),
         ]);
@@ -1647,6 +1679,7 @@ fn finest_md(md: &mut String, cases: &[Case], exacts: &[Exact], finest: &[Option
             "rho_final",
             "u_HEL (m/s)",
             "u_final (m/s)",
+            "s_xx final (GPa)",
             "exact U_pre / U_pl",
             "HEL width (dx)",
         ],
@@ -1655,7 +1688,18 @@ fn finest_md(md: &mut String, cases: &[Case], exacts: &[Exact], finest: &[Option
     let _ = writeln!(
         md,
         "\nEach cell: SPH value (signed error relative to the jump from rest). ¹ HEL plateau \
-         narrower than {} dx: reported, not judged. Full precision: [results.csv](results.csv).\n",
+         narrower than {} dx: reported, not judged. Full precision: [results.csv](results.csv).\n\n\
+         **Final deviator.** The exact solution assumes monotone compression, so behind the \
+         plastic shock `s_xx = -2Y/3 = -0.8 GPa`. A numerical shock that rings overshoots the \
+         final compression and then re-expands, elastically, off the yield surface, leaving \
+         `|s_xx|` below `2Y/3` and the density above the exact value at a lower `P_x`. With \
+         the baseline viscosity this is visible at 800 m/s in the Mie-Grueneisen steel (the \
+         strongest, most genuinely non-linear shock, which rings most), where it is the \
+         largest final-plateau error and does not shrink with resolution (the overshoot is a \
+         fixed fraction of the jump); without the linear viscosity term it appears in the \
+         paper steel too (variants: `final_sxx_pa` in results.csv). More linear viscosity \
+         removes it but smears the weak plastic shock of the paper steel over its HEL \
+         plateau; `c_l = 0.2` keeps both within tolerance.\n",
         fmt_num(HEL_MIN_WIDTH_DX)
     );
 }
@@ -1912,6 +1956,7 @@ mod tests {
         let prof = Profile {
             rho: vec![1.0; 100],
             u: vec![2.0; 100],
+            sxx: vec![0.0; 100],
             x,
             stress,
         };
