@@ -104,21 +104,7 @@ impl NeighbourList {
         let grid = CellGrid::new(x, radius, domain);
         let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
-            .map(|c| {
-                let lo = c * CHUNK;
-                let hi = (lo + CHUNK).min(n);
-                let mut counts = Vec::with_capacity(hi - lo);
-                let mut js = Vec::with_capacity((hi - lo) * 32);
-                let mut sc = Scratch::default();
-                for i in lo..hi {
-                    let len = grid.query(i, x, &metric[i], domain, &mut sc);
-                    let found = &mut sc.out[..len];
-                    found.sort_unstable();
-                    js.extend_from_slice(found);
-                    counts.push(len as u32);
-                }
-                (counts, js)
-            })
+            .map(|c| grid.query_chunk_dispatch(c * CHUNK, ((c + 1) * CHUNK).min(n), x, metric, domain))
             .collect();
         self.offsets.reserve(n + 1);
         self.offsets.push(0);
@@ -572,8 +558,64 @@ impl<const D: usize> CellGrid<D> {
         }
     }
 
+    /// The sorted gather lists of particles `lo..hi`: their counts and concatenation. Uses
+    /// the AVX2 code path where the CPU has it (the same IEEE operations, so the same lists).
+    fn query_chunk_dispatch(
+        &self,
+        lo: usize,
+        hi: usize,
+        x: &[Vect<D>],
+        metric: &[Mat<D>],
+        domain: &Domain<D>,
+    ) -> (Vec<u32>, Vec<u32>) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                return unsafe { self.query_chunk_avx2(lo, hi, x, metric, domain) };
+            }
+        }
+        self.query_chunk(lo, hi, x, metric, domain)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn query_chunk_avx2(
+        &self,
+        lo: usize,
+        hi: usize,
+        x: &[Vect<D>],
+        metric: &[Mat<D>],
+        domain: &Domain<D>,
+    ) -> (Vec<u32>, Vec<u32>) {
+        self.query_chunk(lo, hi, x, metric, domain)
+    }
+
+    #[inline(always)]
+    fn query_chunk(
+        &self,
+        lo: usize,
+        hi: usize,
+        x: &[Vect<D>],
+        metric: &[Mat<D>],
+        domain: &Domain<D>,
+    ) -> (Vec<u32>, Vec<u32>) {
+        let mut counts = Vec::with_capacity(hi - lo);
+        let mut js = Vec::with_capacity((hi - lo) * 32);
+        let mut sc = Scratch::default();
+        for i in lo..hi {
+            let len = self.query(i, x, &metric[i], domain, &mut sc);
+            let found = &mut sc.out[..len];
+            found.sort_unstable();
+            js.extend_from_slice(found);
+            counts.push(len as u32);
+        }
+        (counts, js)
+    }
+
     /// Write into `sc.out[..len]` every `j` in the support of particle `i` (unsorted) and
     /// return `len`.
+    #[inline(always)]
     fn query(&self, i: usize, x: &[Vect<D>], metric: &Mat<D>, domain: &Domain<D>, sc: &mut Scratch) -> usize {
         let xi = x[i];
         // A non-finite position has no neighbour (not even itself) in the brute-force

@@ -223,27 +223,18 @@ impl<const D: usize> CorrectedOperator<D> {
             }
         }
         work.into_par_iter().for_each(|(lo, hi, w, g, r, a)| {
-            let base = offsets[lo];
-            let mut blocks = Vec::new();
-            for i in lo..hi {
-                let s = offsets[i] - base;
-                let e = offsets[i + 1] - base;
-                let (rc, ap) = build_particle(
-                    i,
-                    &js[offsets[i]..offsets[i + 1]],
-                    x,
-                    vol,
-                    &kernels[i],
-                    kernel,
-                    domain,
-                    &config,
-                    &mut w[s..e],
-                    &mut g[s..e],
-                    &mut blocks,
-                );
-                r[i - lo] = rc;
-                a[i - lo] = ap;
-            }
+            let chunk = Chunk { lo, hi, w, g, r, a };
+            let ctx = BuildContext {
+                offsets,
+                js,
+                x,
+                vol,
+                kernels,
+                kernel,
+                domain,
+                config: &config,
+            };
+            build_chunk_dispatch(&ctx, chunk);
         });
         let mut fb = Fallbacks::default();
         for a in &self.applied {
@@ -372,6 +363,78 @@ impl<const D: usize> CorrectedOperator<D> {
     }
 }
 
+/// Shared inputs of the per-particle builds.
+struct BuildContext<'a, K: KernelShape, const D: usize> {
+    offsets: &'a [usize],
+    js: &'a [u32],
+    x: &'a [Vect<D>],
+    vol: &'a [f64],
+    kernels: &'a [TensorKernel<D>],
+    kernel: &'a K,
+    domain: &'a Domain<D>,
+    config: &'a OperatorConfig,
+}
+
+/// One chunk of particles `lo..hi` and its output slices.
+struct Chunk<'a, const D: usize> {
+    lo: usize,
+    hi: usize,
+    w: &'a mut [f64],
+    g: &'a mut [Vect<D>],
+    r: &'a mut [f64],
+    a: &'a mut [Applied],
+}
+
+/// Build one chunk, with the AVX2 code path where the CPU has it (the same IEEE operations,
+/// so the same bits, on four lanes instead of two).
+fn build_chunk_dispatch<K: KernelShape, const D: usize>(ctx: &BuildContext<'_, K, D>, chunk: Chunk<'_, D>) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { build_chunk_avx2(ctx, chunk) };
+            return;
+        }
+    }
+    build_chunk(ctx, chunk);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn build_chunk_avx2<K: KernelShape, const D: usize>(
+    ctx: &BuildContext<'_, K, D>,
+    chunk: Chunk<'_, D>,
+) {
+    build_chunk(ctx, chunk);
+}
+
+#[inline(always)]
+fn build_chunk<K: KernelShape, const D: usize>(ctx: &BuildContext<'_, K, D>, chunk: Chunk<'_, D>) {
+    let Chunk { lo, hi, w, g, r, a } = chunk;
+    let offsets = ctx.offsets;
+    let base = offsets[lo];
+    let mut blocks = Vec::new();
+    for i in lo..hi {
+        let s = offsets[i] - base;
+        let e = offsets[i + 1] - base;
+        let (rc, ap) = build_particle(
+            i,
+            &ctx.js[offsets[i]..offsets[i + 1]],
+            ctx.x,
+            ctx.vol,
+            &ctx.kernels[i],
+            ctx.kernel,
+            ctx.domain,
+            ctx.config,
+            &mut w[s..e],
+            &mut g[s..e],
+            &mut blocks,
+        );
+        r[i - lo] = rc;
+        a[i - lo] = ap;
+    }
+}
+
 /// Pairs per block of the per-particle scratch (structure of arrays inside a block, so the
 /// kernel and correction loops vectorise).
 const LANES: usize = 4;
@@ -422,7 +485,7 @@ fn dot_arr<const D: usize>(u: &[f64; D], d: &[f64; D]) -> f64 {
 /// pair order. The arithmetic of every value is that of `TensorKernel::w_grad` and of the
 /// nalgebra expressions it replaces, so the weights are unchanged to the bit.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 fn build_particle<K: KernelShape, const D: usize>(
     i: usize,
     js: &[u32],
