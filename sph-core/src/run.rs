@@ -16,6 +16,7 @@ pub fn solver_config(scene: &Scene) -> SolverConfig {
         energy_update: scene.time.energy_update,
         viscosity: scene.viscosity,
         contact: scene.contact,
+        hourglass: scene.hourglass,
         ..Default::default()
     }
 }

@@ -2,7 +2,8 @@
 //! and the initial particle state they describe.
 //!
 //! A scene declares its dimension, domain, discretisation (lattice, smoothing model, gradient
-//! correction), time control, optional viscosity, contact mode, materials (presets of
+//! correction), time control, optional viscosity, contact mode, optional stabilisation
+//! (`[stabilisation] hourglass`), materials (presets of
 //! [`crate::material::preset`] or inline definitions), bodies (unions of [`Shape`]s filled
 //! with a lattice), prescribed-particle groups, rigid walls and output settings. The schema is
 //! documented field by field on the types below and, as a commented example, in
@@ -25,11 +26,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
-use toml::de::{DeTable, DeValue};
 use toml::Spanned;
+use toml::de::{DeTable, DeValue};
 
 use crate::domain::Domain;
-use crate::geometry::{self, Lattice, Shape, BOUNDARY_TOLERANCE, MAX_LATTICE_POINTS};
+use crate::geometry::{self, BOUNDARY_TOLERANCE, Lattice, MAX_LATTICE_POINTS, Shape};
 use crate::linalg::Vect;
 use crate::material::{self, Eos, Material, Strength};
 use crate::operator::{Correction, OperatorConfig};
@@ -89,6 +90,10 @@ pub struct Scene {
     pub viscosity: Option<Viscosity>,
     /// `[contact] mode` (default `continuum`).
     pub contact: ContactMode,
+    /// `[stabilisation] hourglass`: the hourglass-control coefficient `alpha`
+    /// (`SolverConfig::hourglass`, see [`crate::hourglass`]); `None` (key or table absent) =
+    /// off. Finite and `>= 0` (`0` runs the control's bookkeeping with no force).
+    pub hourglass: Option<f64>,
     /// `[[materials]]`, in file order (a particle's material id indexes this list).
     pub materials: Vec<SceneMaterial>,
     /// `[[bodies]]`, in file order (a particle's body id indexes this list).
@@ -335,6 +340,7 @@ struct RawFile {
     time: RawTime,
     viscosity: Option<Viscosity>,
     contact: Option<RawContact>,
+    stabilisation: Option<RawStabilisation>,
     #[serde(default)]
     materials: Vec<RawMaterial>,
     #[serde(default)]
@@ -395,6 +401,12 @@ struct RawTime {
 #[serde(deny_unknown_fields)]
 struct RawContact {
     mode: Option<ContactMode>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStabilisation {
+    hourglass: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -1005,11 +1017,11 @@ impl Ctx<'_> {
                     return Err(self.err(
                         format!("{path}.velocity"),
                         "only with kind = \"velocity\" (a fixed group has zero velocity)",
-                    ))
+                    ));
                 }
                 (GroupKindName::Velocity, Some(v)) => GroupKind::Velocity(v),
                 (GroupKindName::Velocity, None) => {
-                    return Err(self.err(format!("{path}.velocity"), "required with kind = \"velocity\""))
+                    return Err(self.err(format!("{path}.velocity"), "required with kind = \"velocity\""));
                 }
             };
             groups.push(Group {
@@ -1054,6 +1066,7 @@ impl Ctx<'_> {
             time,
             viscosity: raw.viscosity,
             contact: raw.contact.and_then(|c| c.mode).unwrap_or_default(),
+            hourglass: raw.stabilisation.and_then(|s| s.hourglass),
             materials,
             bodies,
             groups,
@@ -1304,7 +1317,7 @@ impl Scene {
                         "only with smoothing = \"tensor-limited\" (smoothing is \"{}\")",
                         s.name()
                     ),
-                ))
+                ));
             }
             (_, None) => {}
         }
@@ -1373,6 +1386,9 @@ impl Scene {
         if let Some(v) = &self.viscosity {
             non_negative(v.linear).map_err(|r| e("viscosity.linear", r))?;
             non_negative(v.quadratic).map_err(|r| e("viscosity.quadratic", r))?;
+        }
+        if let Some(alpha) = self.hourglass {
+            non_negative(alpha).map_err(|r| e("stabilisation.hourglass", r))?;
         }
 
         if self.materials.is_empty() {
@@ -1966,6 +1982,27 @@ normal = [0.0, 2.0]
         assert_eq!(s.build::<3>().unwrap_err().field, "scene.dimension");
     }
 
+    /// `[stabilisation] hourglass` is off when absent (key or table), read as given, and
+    /// reaches the solver configuration.
+    #[test]
+    fn stabilisation_hourglass_option() {
+        assert_eq!(parse(BASE).unwrap().hourglass, None);
+        assert_eq!(
+            parse(&edit("[time]", "[stabilisation]\n[time]"))
+                .unwrap()
+                .hourglass,
+            None
+        );
+        let s = parse(&edit("[time]", "[stabilisation]\nhourglass = 0.1\n[time]")).unwrap();
+        assert_eq!(s.hourglass, Some(0.1));
+        assert_eq!(crate::run::solver_config(&s).hourglass, Some(0.1));
+        assert_eq!(crate::run::solver_config(&parse(BASE).unwrap()).hourglass, None);
+        // A scene changed in code is re-checked.
+        let mut bad = s.clone();
+        bad.hourglass = Some(f64::NAN);
+        assert_eq!(bad.validate().unwrap_err().field, "stabilisation.hourglass");
+    }
+
     #[test]
     fn display_format() {
         let e = parse(&edit("dx = 1.0", "dx = -1.0")).unwrap_err();
@@ -2245,7 +2282,26 @@ normal = [0.0, 2.0]
                 "viscosity.linear",
                 ">= 0",
             ),
-            ("lattice = \"square\"", "lattice = \"hexagonal\"", "", ""), // valid: see below
+            (
+                "[time]",
+                "[stabilisation]\nhourglass = -0.1\n[time]",
+                "stabilisation.hourglass",
+                ">= 0",
+            ),
+            (
+                "[time]",
+                "[stabilisation]\nhourglass = nan\n[time]",
+                "stabilisation.hourglass",
+                "finite",
+            ),
+            (
+                "[time]",
+                "[stabilisation]\nhourglass = inf\n[time]",
+                "stabilisation.hourglass",
+                "finite",
+            ),
+            ("[time]", "[stabilisation]\nhourglass = 0.0\n[time]", "", ""), // valid: off-force
+            ("lattice = \"square\"", "lattice = \"hexagonal\"", "", ""),    // valid: see below
             (
                 "name = \"bar\"",
                 "name = \"substrate\"",
@@ -2332,7 +2388,11 @@ shapes = [ { type = "box", min = [0.0], max = [10.0] } ]
         }
         s.build::<3>().unwrap();
         for (from, to, field) in [
-            ("axis = [0.0, 0.0, 2.0]", "axis = [0.0, 0.0, 0.0]", "bodies[0].shapes[0].axis"),
+            (
+                "axis = [0.0, 0.0, 2.0]",
+                "axis = [0.0, 0.0, 0.0]",
+                "bodies[0].shapes[0].axis",
+            ),
             ("length = 6.0", "length = 0.0", "bodies[0].shapes[0].length"),
             (
                 "type = \"cylinder\", centre = [0.0, 0.0, 0.0], axis = [0.0, 0.0, 2.0], radius = 3.0, length = 6.0",
@@ -2448,6 +2508,18 @@ shapes = [ { type = "box", min = [0.0], max = [10.0] } ]
                 "[viscosity]\nlinear = 0.5\n[[walls]]",
                 "viscosity.quadratic",
                 "missing field",
+            ),
+            (
+                "[[walls]]",
+                "[stabilisation]\nhourglas = 0.1\n[[walls]]",
+                "stabilisation.hourglas",
+                "unknown field",
+            ),
+            (
+                "[[walls]]",
+                "[stabilisation]\nhourglass = \"on\"\n[[walls]]",
+                "stabilisation.hourglass",
+                "",
             ),
             ("normal = [0.0, 2.0]\n", "", "walls[0].normal", "missing field"),
             (
