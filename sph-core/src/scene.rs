@@ -26,11 +26,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
-use toml::Spanned;
 use toml::de::{DeTable, DeValue};
+use toml::Spanned;
 
 use crate::domain::Domain;
-use crate::geometry::{self, BOUNDARY_TOLERANCE, Lattice, MAX_LATTICE_POINTS, Shape};
+use crate::geometry::{self, Lattice, Shape, BOUNDARY_TOLERANCE, MAX_LATTICE_POINTS};
 use crate::linalg::Vect;
 use crate::material::{self, Eos, Material, Strength};
 use crate::operator::{Correction, OperatorConfig};
@@ -1017,11 +1017,11 @@ impl Ctx<'_> {
                     return Err(self.err(
                         format!("{path}.velocity"),
                         "only with kind = \"velocity\" (a fixed group has zero velocity)",
-                    ));
+                    ))
                 }
                 (GroupKindName::Velocity, Some(v)) => GroupKind::Velocity(v),
                 (GroupKindName::Velocity, None) => {
-                    return Err(self.err(format!("{path}.velocity"), "required with kind = \"velocity\""));
+                    return Err(self.err(format!("{path}.velocity"), "required with kind = \"velocity\""))
                 }
             };
             groups.push(Group {
@@ -1317,7 +1317,7 @@ impl Scene {
                         "only with smoothing = \"tensor-limited\" (smoothing is \"{}\")",
                         s.name()
                     ),
-                ));
+                ))
             }
             (_, None) => {}
         }
@@ -2388,11 +2388,7 @@ shapes = [ { type = "box", min = [0.0], max = [10.0] } ]
         }
         s.build::<3>().unwrap();
         for (from, to, field) in [
-            (
-                "axis = [0.0, 0.0, 2.0]",
-                "axis = [0.0, 0.0, 0.0]",
-                "bodies[0].shapes[0].axis",
-            ),
+            ("axis = [0.0, 0.0, 2.0]", "axis = [0.0, 0.0, 0.0]", "bodies[0].shapes[0].axis"),
             ("length = 6.0", "length = 0.0", "bodies[0].shapes[0].length"),
             (
                 "type = \"cylinder\", centre = [0.0, 0.0, 0.0], axis = [0.0, 0.0, 2.0], radius = 3.0, length = 6.0",
