@@ -4,6 +4,10 @@
 //!
 //! The sets are deterministic in their seed and Morton-ordered (as the solver orders its
 //! particles), so every run benchmarks the same memory layout.
+//!
+//! The whole-step benchmarks (`benches/step.rs`) take their steel blocks from
+//! [`impact_block`]: the same positions, scaled to a physical spacing, with a velocity field
+//! that makes the block yield.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -11,7 +15,7 @@ use sph_core::kernel::{CubicSpline, TensorKernel};
 use sph_core::linalg::{Mat, Vect};
 use sph_core::neighbours::NeighbourList;
 use sph_core::smoothing::search_radius;
-use sph_core::{sfc, Domain};
+use sph_core::{sfc, Domain, Particles};
 
 /// `h / dx` in 2D: the M4 support `2h` then holds about 13 particles (`pi (2 eta)^2`).
 pub const ETA_2D: f64 = 1.035;
@@ -208,6 +212,46 @@ pub fn pool(threads: usize) -> rayon::ThreadPool {
         .expect("rayon pool")
 }
 
+/// Lattice spacing of the whole-step blocks (m).
+pub const STEP_DX: f64 = 1e-3;
+/// Speed (m/s) at which each half of a whole-step block moves towards the mid-plane: a
+/// closing speed of 300 m/s. The paper steel's Hugoniot elastic limit is reached at a particle
+/// velocity change of `Y / (2 G) c_L ~ 72 m/s` (`Y = 1.2 GPa`, `G = 70 GPa`, `c_L ~ 8.4 km/s`),
+/// so the 150 m/s change at the mid-plane makes the elastic-plastic material yield.
+pub const STEP_V0: f64 = 150.0;
+/// Width of the smoothed velocity jump at the mid-plane, in lattice spacings. Two spacings
+/// keep the field smooth on the kernel scale and put a compressive strain of about `2.6e-3`
+/// per step at the mid-plane (CFL 0.3), so plastic flow starts within a few steps.
+pub const STEP_WIDTH: f64 = 2.0;
+
+/// The velocity of a whole-step block at `x`: `v_0 = -V0 tanh((x_0 - c) / (w dx))`, zero in
+/// the other components. Two halves colliding at the mid-plane `x_0 = c`, the jump smoothed
+/// over `w` spacings.
+pub fn impact_velocity<const D: usize>(x: &Vect<D>, centre: f64) -> Vect<D> {
+    let mut v = Vect::<D>::zeros();
+    v[0] = -STEP_V0 * ((x[0] - centre) / (STEP_WIDTH * STEP_DX)).tanh();
+    v
+}
+
+/// A steel block of density `rho0` for the whole-step benchmarks: the positions of
+/// [`standard_set`]`::<D>(n)` (the core benchmarks' jittered lattice, so the neighbour counts
+/// match theirs) scaled to spacing [`STEP_DX`], masses `rho0 dx^D`, density `rho0`, isotropic
+/// smoothing `h = eta(D) dx` (the tensor model starts from it and evolves it), and the
+/// colliding-halves velocity field of [`impact_velocity`].
+pub fn impact_block<const D: usize>(n: usize, rho0: f64) -> Particles<D> {
+    let set = standard_set::<D>(n);
+    let scale = STEP_DX / set.dx;
+    let centre = 0.5 * set.side as f64 * STEP_DX;
+    let h = eta(D) * STEP_DX;
+    let m = rho0 * STEP_DX.powi(D as i32);
+    let mut p = Particles::<D>::new();
+    for x in &set.x {
+        let x = x * scale;
+        p.push(x, impact_velocity(&x, centre), m, rho0, h, 0, 0);
+    }
+    p
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -220,5 +264,23 @@ mod tests {
         let s3 = standard_set::<3>(10_000);
         let st = neighbour_stats(&s3, &s3.neighbours());
         assert!((st.mean_interior - 30.0).abs() < 3.0, "{st:?}");
+    }
+
+    #[test]
+    fn impact_block_is_the_scaled_standard_set() {
+        let p = impact_block::<2>(400, 7870.0);
+        let s = standard_set::<2>(400);
+        assert_eq!(p.len(), s.len());
+        let l = s.side as f64 * STEP_DX;
+        for (xp, xs) in p.x.iter().zip(&s.x) {
+            assert!((xp - xs * l).norm() < 1e-15);
+        }
+        // The halves move towards each other at up to V0.
+        let (vmin, vmax) =
+            p.v.iter()
+                .fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v[0]), b.max(v[0])));
+        assert!(vmin > -STEP_V0 && vmin < -0.99 * STEP_V0, "{vmin}");
+        assert!(vmax < STEP_V0 && vmax > 0.99 * STEP_V0, "{vmax}");
+        assert!((p.m[0] - 7870.0 * STEP_DX * STEP_DX).abs() < 1e-15);
     }
 }
