@@ -1,6 +1,9 @@
 //! Quick tier of the `impact` check (the paper's cylinder-on-substrate impacts, scalar against
 //! tensor smoothing), with its headline metrics as an insta snapshot.
 //!
+//! The quick tier runs 2D at 800 m/s (dx = 7.6 um) and 200 m/s (dx = 15.2 um) and a coarse 3D
+//! pair at 800 m/s (dx = 15.2 um).
+//!
 //! Machine-stable rounding: fractions to 2 decimals, counts as integers, lengths to 1 um,
 //! the other ratios to 1 decimal; energy errors only as "below the tolerance".
 
@@ -26,6 +29,8 @@ fn impact_quick_passes_and_matches_snapshot() {
             .unwrap_or_else(|| panic!("metric `{k}` missing; have {:?}", r.metrics.keys()))
     };
     assert_eq!(m("runs_failed"), 0.0);
+    assert_eq!(m("runs_failed_method"), 0.0);
+    assert_eq!(m("figures_written"), 1.0);
     assert!(m("energy_err_max") < ENERGY_TOL);
     for name in ["metrics_timeseries", "runs"] {
         assert!(r.tables.iter().any(|t| t.name == name), "table {name}");
@@ -36,6 +41,7 @@ fn impact_quick_passes_and_matches_snapshot() {
         "hourglass_v800",
         "wall_vs_dx",
         "smoothness_vs_dx",
+        "crater_depth_um_vs_wall",
     ] {
         assert!(r.plots.iter().any(|p| p.name == name), "plot {name}");
     }
@@ -43,7 +49,8 @@ fn impact_quick_passes_and_matches_snapshot() {
     let mut snap: BTreeMap<String, Value> = BTreeMap::new();
     snap.insert("pass".into(), json!(r.pass));
     snap.insert("runs_total".into(), json!(m("runs_total") as u64));
-    for speed in ["v800", "v200"] {
+    // 2D at both speeds, and the coarse 3D pair at 800 m/s.
+    for speed in ["v800", "v200", "v800_3d"] {
         for sm in ["scalar", "tensor"] {
             let k = |name: &str| format!("{speed}_{sm}_{name}");
             for name in ["mixing_fraction", "clustering_fraction"] {

@@ -1,25 +1,33 @@
 //! Check `impact`: the paper's cylinder-on-substrate impacts (Cherepanov & Gerasimov, Fig. 2
-//! and 3) in 2D plane strain, constant scalar against tensor smoothing, quantified with
-//! [`sph_core::metrics::impact_metrics`] (DESIGN §5).
+//! and 3) in 2D plane strain and in 3D, constant scalar against tensor smoothing, quantified
+//! with [`sph_core::metrics::impact_metrics`] (DESIGN §5).
 //!
-//! The scenes are the case files `cases/cylinder-impact-800-2d-tensor.toml` and
-//! `cases/cylinder-impact-200-2d-tensor.toml` (compiled in), with the resolution, smoothing,
-//! correction, material and hourglass control varied here. `dx` is always `76 um / N` so that
-//! the lattice is symmetric about the impact axis; the substrate thickness is rounded to a
-//! whole number of rows (64 um exactly at dx = 4 and 2 um).
+//! The scenes are the case files `cases/cylinder-impact-{800,200}-{2d,3d}-tensor.toml`
+//! (compiled in), with the resolution, smoothing, correction, material, hourglass control and
+//! (for the width study) substrate width varied here. `dx` is always `76 um / N` so that the
+//! lattice is symmetric about the impact axis; the substrate thickness is rounded to a whole
+//! number of rows (64 um exactly at dx = 4 and 2 um).
 //!
-//! The check passes when every run completes with an energy-budget error below
-//! [`ENERGY_TOL`]; the paper's claims are reported (yes / no / inconclusive), not required.
+//! **Pass criterion** ([`pass_policy`]): the method under test is tensor smoothing with the
+//! `fpm` correction, so the check passes when every tensor/fpm run (every speed, dimension,
+//! material, resolution, with or without hourglass control) reaches its end time, every run's
+//! energy-budget error (at every output it reached) is below [`ENERGY_TOL`], and the Fig. 2/3
+//! figures are written. A baseline run (constant scalar smoothing, or the `none` correction)
+//! that stops on a solver guard is a finding (the paper claims scalar smoothing breaks down at
+//! 800 m/s), listed in the report's failed-runs table and counted in
+//! `runs_failed_baseline`, not a failure of the check. The paper's claims are reported
+//! (yes / no / inconclusive), not required.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::time::Instant;
 
+use sph_core::diagnostics::SimulationError;
 use sph_core::geometry::Shape;
 use sph_core::material;
 use sph_core::metrics::{impact_metrics, ImpactGeometry, ImpactMetrics};
 use sph_core::operator::Correction;
-use sph_core::run::{build_solver, solver_config};
+use sph_core::run::{build_solver, solver_config, RunError};
 use sph_core::scene::{Scene, SmoothingKind};
 use sph_core::smoothing;
 use sph_core::Vect;
@@ -42,6 +50,12 @@ const C_L: f64 = 8435.0;
 
 const CASE_800: &str = include_str!("../../../cases/cylinder-impact-800-2d-tensor.toml");
 const CASE_200: &str = include_str!("../../../cases/cylinder-impact-200-2d-tensor.toml");
+const CASE_800_3D: &str = include_str!("../../../cases/cylinder-impact-800-3d-tensor.toml");
+const CASE_200_3D: &str = include_str!("../../../cases/cylinder-impact-200-3d-tensor.toml");
+/// Substrate half-width of the 3D runs (both speeds; see the 3D case files), m.
+const HALF_WIDTH_3D: f64 = 0.304e-3;
+/// The narrower substrate of the 3D width study (200 m/s), m.
+const HALF_WIDTH_3D_NARROW: f64 = 0.152e-3;
 
 /// The check.
 pub struct Impact;
@@ -112,6 +126,10 @@ fn speed_200() -> Speed {
 #[derive(Clone, Debug)]
 struct Job {
     speed: Speed,
+    /// 2 (plane strain) or 3.
+    dim: usize,
+    /// Substrate half-width in place of the speed's (the width study), m.
+    half_width: Option<f64>,
     /// `dx = 76 um / n`.
     n: usize,
     preset: &'static str,
@@ -150,10 +168,77 @@ impl Job {
         if self.preset != "paper-steel" {
             s.push_str(&format!("@{}", self.preset));
         }
+        if let Some(hw) = self.half_width {
+            s.push_str(&format!("@hw{}mm", fmt_num(hw * 1e3)));
+        }
         s
     }
+    /// The variant with its dimension, for tables that mix 2D and 3D.
+    fn label(&self) -> String {
+        format!("{}d {}", self.dim, self.variant())
+    }
     fn is_main(&self) -> bool {
-        self.correction == Correction::Fpm && self.hourglass.is_none() && self.preset == "paper-steel"
+        self.correction == Correction::Fpm
+            && self.hourglass.is_none()
+            && self.preset == "paper-steel"
+            && self.half_width.is_none()
+    }
+    /// The method under test: tensor smoothing with the fpm correction. Its runs must complete.
+    fn is_method(&self) -> bool {
+        self.smoothing == SmoothingKind::Tensor && self.correction == Correction::Fpm
+    }
+    /// Substrate half-width, m.
+    fn substrate_half_width(&self) -> f64 {
+        self.half_width.unwrap_or(if self.dim == 3 {
+            HALF_WIDTH_3D
+        } else {
+            self.speed.half_width
+        })
+    }
+}
+
+/// Why a run stopped early: the solver guard's report, or a setup error.
+#[derive(Clone, Debug)]
+struct Failure {
+    /// Step, time (s) and particle id of a solver guard (`None` for setup errors, and the
+    /// particle for guards that concern the whole state, e.g. a collapsed time step).
+    step: Option<u64>,
+    time: Option<f64>,
+    particle: Option<u32>,
+    /// The cause, as the guard states it.
+    cause: String,
+    /// The whole message.
+    message: String,
+}
+
+impl Failure {
+    fn setup(message: String) -> Self {
+        Self {
+            step: None,
+            time: None,
+            particle: None,
+            cause: message.clone(),
+            message,
+        }
+    }
+    fn solver(e: &SimulationError) -> Self {
+        Self {
+            step: Some(e.step),
+            time: Some(e.time),
+            // The solver reports u32::MAX when no single particle is at fault.
+            particle: (e.particle != u32::MAX).then_some(e.particle),
+            cause: e.cause.to_string(),
+            message: format!(
+                "solver: step {}, t = {} us, {}{}",
+                e.step,
+                fmt_num(e.time * 1e6),
+                match e.particle {
+                    u32::MAX => String::new(),
+                    p => format!("particle {p}: "),
+                },
+                e.cause
+            ),
+        }
     }
 }
 
@@ -186,7 +271,7 @@ struct Outcome {
     snapshot: Option<Snapshot>,
     wall: f64,
     steps: u64,
-    error: Option<String>,
+    error: Option<Failure>,
 }
 
 impl Outcome {
@@ -200,8 +285,10 @@ impl Outcome {
 
 /// The scene of a job, from the case file.
 fn scene_of(job: &Job) -> Result<Scene, String> {
-    let (text, name) = match job.speed.v {
-        800 => (CASE_800, "cylinder-impact-800-2d-tensor.toml"),
+    let (text, name) = match (job.speed.v, job.dim) {
+        (800, 3) => (CASE_800_3D, "cylinder-impact-800-3d-tensor.toml"),
+        (_, 3) => (CASE_200_3D, "cylinder-impact-200-3d-tensor.toml"),
+        (800, _) => (CASE_800, "cylinder-impact-800-2d-tensor.toml"),
         _ => (CASE_200, "cylinder-impact-200-2d-tensor.toml"),
     };
     let mut s = Scene::from_toml_str(text, name).map_err(|e| e.to_string())?;
@@ -209,6 +296,7 @@ fn scene_of(job: &Job) -> Result<Scene, String> {
     s.discretisation.dx = dx;
     s.discretisation.smoothing = job.smoothing;
     s.discretisation.correction = job.correction;
+    s.hourglass = job.hourglass;
     s.time.end = *job.speed.outputs.last().unwrap_or(&job.speed.fig_t);
     s.time.output_times = job.speed.outputs.clone();
     s.time.output_every = None;
@@ -216,16 +304,29 @@ fn scene_of(job: &Job) -> Result<Scene, String> {
     s.materials[0].preset = Some(job.preset.to_owned());
     s.materials[0].material = mat;
     let rows = (SUBSTRATE_THICKNESS / dx).round().max(1.0);
-    let cols = (job.speed.half_width / dx).ceil();
-    s.bodies[1].shapes = vec![Shape::Box {
-        min: vec![-cols * dx, -rows * dx],
-        max: vec![cols * dx, 0.0],
+    // The plate's lattice continues the bar's: the bar (76 um = N dx wide, from -38 um) has its
+    // cell centres at integer multiples of dx for odd N and at half-integers for even N; a
+    // plate of 2 cols (+ 1 for odd N) cells from -half-width has the same. (With an even cell
+    // count for odd N the plate's columns would sit half a spacing off the bar's, a lattice
+    // defect along the interface.)
+    let odd = if job.n % 2 == 1 { 0.5 } else { 0.0 };
+    let cols = (job.substrate_half_width() / dx - odd).ceil() + odd;
+    s.bodies[1].shapes = vec![if job.dim == 3 {
+        Shape::Box {
+            min: vec![-cols * dx, -cols * dx, -rows * dx],
+            max: vec![cols * dx, cols * dx, 0.0],
+        }
+    } else {
+        Shape::Box {
+            min: vec![-cols * dx, -rows * dx],
+            max: vec![cols * dx, 0.0],
+        }
     }];
     s.validate().map_err(|e| e.to_string())?;
     Ok(s)
 }
 
-/// The plotting window around the impact (m): x, y ranges.
+/// The plotting window around the impact (m): lateral (x), axial ranges.
 fn window(speed: u32) -> ((f64, f64), (f64, f64)) {
     if speed == 800 {
         ((-150e-6, 150e-6), (-70e-6, 200e-6))
@@ -235,6 +336,33 @@ fn window(speed: u32) -> ((f64, f64), (f64, f64)) {
 }
 
 fn run_job(job: &Job) -> Outcome {
+    if job.dim == 3 {
+        run_dim::<3>(job)
+    } else {
+        run_dim::<2>(job)
+    }
+}
+
+/// Is particle position `x` inside the figure's window (lateral `x`, axial coordinate)?
+fn in_window<const D: usize>(x: &Vect<D>, job: &Job) -> bool {
+    let ((wx0, wx1), (wy0, wy1)) = window(job.speed.v);
+    let (a, z) = (x[0], x[D - 1]);
+    a >= wx0 && a <= wx1 && z >= wy0 && z <= wy1
+}
+
+/// The mid-plane slice of a 3D run, by particle id: the particles that *started* in the
+/// lattice layer of the second lateral coordinate nearest to `y = 0` from above (`y = 0` for
+/// odd `N`, `dx/2` for even `N`; the same layer in both bodies). A Lagrangian slice, so the
+/// figure shows the same material plane at every time. In 2D every particle is in it.
+fn slice_by_id<const D: usize>(x0_by_id: &[Vect<D>], dx: f64, n: usize) -> Vec<bool> {
+    if D < 3 {
+        return vec![true; x0_by_id.len()];
+    }
+    let yc = if n % 2 == 1 { 0.0 } else { 0.5 * dx };
+    x0_by_id.iter().map(|x| (x[1] - yc).abs() < 0.25 * dx).collect()
+}
+
+fn run_dim<const D: usize>(job: &Job) -> Outcome {
     let mut out = Outcome {
         job: job.clone(),
         particles: 0,
@@ -248,29 +376,34 @@ fn run_job(job: &Job) -> Outcome {
     let scene = match scene_of(job) {
         Ok(s) => s,
         Err(e) => {
-            out.error = Some(format!("scene: {e}"));
+            out.error = Some(Failure::setup(format!("scene: {e}")));
             return out;
         }
     };
-    let mut config = solver_config(&scene);
-    config.hourglass = job.hourglass;
-    let (mut solver, init) = match build_solver::<2>(&scene, config) {
+    // The scene's own mapping, so the hourglass option goes the way a case file's would.
+    let config = solver_config(&scene);
+    let (mut solver, init) = match build_solver::<D>(&scene, config) {
         Ok(x) => x,
+        Err(RunError::Simulation(e)) => {
+            out.error = Some(Failure::solver(&e));
+            return out;
+        }
         Err(e) => {
-            out.error = Some(format!("setup: {e}"));
+            out.error = Some(Failure::setup(format!("setup: {e}")));
             return out;
         }
     };
     solver.discard_last_good();
     out.particles = solver.len();
     let p0 = &init.particles;
-    let mut x0_by_id = vec![Vect::<2>::zeros(); p0.len()];
+    let mut x0_by_id = vec![Vect::<D>::zeros(); p0.len()];
     for i in 0..p0.len() {
         x0_by_id[p0.id[i] as usize] = p0.x[i];
     }
+    let in_slice = slice_by_id(&x0_by_id, job.dx(), job.n);
     let d0 = solver.diagnostics();
     let nbr0 = d0.neighbours_mean;
-    let geo = ImpactGeometry::<2> {
+    let geo = ImpactGeometry::<D> {
         bar: 0,
         substrate: Some(1),
         lateral_centre: [0.0, 0.0],
@@ -278,13 +411,12 @@ fn run_job(job: &Job) -> Outcome {
         dx: job.dx(),
         bar_radius: BAR_RADIUS,
     };
-    let ((wx0, wx1), (wy0, wy1)) = window(job.speed.v);
     let mut times = vec![0.0];
     times.extend(job.speed.outputs.iter().copied());
     for &t in &times {
         if t > 0.0 {
             if let Err(e) = solver.advance_to(t, |_| {}) {
-                out.error = Some(format!("solver: {e}"));
+                out.error = Some(Failure::solver(&e));
                 break;
             }
         }
@@ -316,9 +448,8 @@ fn run_job(job: &Job) -> Outcome {
                 ..Default::default()
             };
             for i in 0..p.len() {
-                let (x, y) = (p.x[i][0], p.x[i][1]);
-                if x >= wx0 && x <= wx1 && y >= wy0 && y <= wy1 {
-                    snap.xy.push((x * 1e6, y * 1e6));
+                if in_slice[p.id[i] as usize] && in_window(&p.x[i], job) {
+                    snap.xy.push((p.x[i][0] * 1e6, p.x[i][D - 1] * 1e6));
                     snap.body.push(f64::from(p.body[i]));
                     snap.eps_p
                         .push(solver.state.plastic.get(i).map_or(0.0, |s| s.eps_p));
@@ -338,12 +469,26 @@ fn run_job(job: &Job) -> Outcome {
 struct Plan {
     n800: Vec<usize>,
     n200: Vec<usize>,
-    /// Resolution of the 800 m/s variants (none, hourglass, other materials).
+    /// Resolution of the 800 m/s variants (none, hourglass).
     variant_n800: usize,
     /// Resolution of the 800 m/s material variants (printed yield, Mie-Grueneisen).
     material_n800: usize,
     /// Resolution of the 200 m/s variants.
     variant_n200: usize,
+    /// 3D resolutions at 800 m/s; the first is also that of the 3D baseline (`none`).
+    n3d800: Vec<usize>,
+    /// 3D resolutions at 200 m/s; the first is also that of the width study (tensor).
+    n3d200: Vec<usize>,
+}
+
+impl Plan {
+    fn n3d(&self, v: u32) -> &[usize] {
+        if v == 800 {
+            &self.n3d800
+        } else {
+            &self.n3d200
+        }
+    }
 }
 
 fn plan(tier: Tier) -> Plan {
@@ -354,6 +499,8 @@ fn plan(tier: Tier) -> Plan {
             variant_n800: 10,
             material_n800: 10,
             variant_n200: 5,
+            n3d800: vec![5],
+            n3d200: vec![],
         },
         Tier::Standard => Plan {
             n800: vec![10, 19, 38],
@@ -361,21 +508,27 @@ fn plan(tier: Tier) -> Plan {
             variant_n800: 38,
             material_n800: 19,
             variant_n200: 5,
+            n3d800: vec![5, 10],
+            n3d200: vec![5],
         },
         Tier::Full => Plan {
             n800: vec![10, 19, 38, 76],
-            n200: vec![5, 10, 19],
+            n200: vec![5, 10, 19, 38],
             variant_n800: 38,
             material_n800: 38,
             variant_n200: 10,
+            n3d800: vec![5, 10, 19],
+            n3d200: vec![5, 10],
         },
     }
 }
 
 fn jobs(plan: &Plan) -> Vec<Job> {
     let mut jobs = Vec::new();
-    let job = |speed: &Speed, n, preset, smoothing, correction, hourglass| Job {
+    let job = |speed: &Speed, dim, n, preset, smoothing, correction, hourglass| Job {
         speed: speed.clone(),
+        dim,
+        half_width: None,
         n,
         preset,
         smoothing,
@@ -390,18 +543,36 @@ fn jobs(plan: &Plan) -> Vec<Job> {
     ] {
         for &n in ns {
             for sm in [Sc, Te] {
-                jobs.push(job(&speed, n, "paper-steel", sm, Fpm, None));
+                jobs.push(job(&speed, 2, n, "paper-steel", sm, Fpm, None));
             }
         }
         if speed.v == 800 {
             for sm in [Sc, Te] {
-                jobs.push(job(&speed, vn, "paper-steel", sm, Plain, None));
+                jobs.push(job(&speed, 2, vn, "paper-steel", sm, Plain, None));
             }
-            jobs.push(job(&speed, vn, "paper-steel", Te, Fpm, Some(HOURGLASS_ALPHA)));
+            jobs.push(job(&speed, 2, vn, "paper-steel", Te, Fpm, Some(HOURGLASS_ALPHA)));
         }
         for preset in ["paper-steel-printed-yield", "steel-mie-gruneisen"] {
             for sm in [Sc, Te] {
-                jobs.push(job(&speed, mn, preset, sm, Fpm, None));
+                jobs.push(job(&speed, 2, mn, preset, sm, Fpm, None));
+            }
+        }
+    }
+    // 3D: the scalar/tensor pair at each 3D resolution; at the coarsest, plain SPH (scalar h)
+    // at 800 m/s as the baseline and the 200 m/s tensor run on the narrower plate (width study).
+    for speed in [speed_800(), speed_200()] {
+        for &n in plan.n3d(speed.v) {
+            for sm in [Sc, Te] {
+                jobs.push(job(&speed, 3, n, "paper-steel", sm, Fpm, None));
+            }
+        }
+        if let Some(&n) = plan.n3d(speed.v).first() {
+            if speed.v == 800 {
+                jobs.push(job(&speed, 3, n, "paper-steel", Sc, Plain, None));
+            } else {
+                let mut j = job(&speed, 3, n, "paper-steel", Te, Fpm, None);
+                j.half_width = Some(HALF_WIDTH_3D_NARROW);
+                jobs.push(j);
             }
         }
     }
@@ -414,8 +585,8 @@ impl Check for Impact {
     }
 
     fn description(&self) -> &'static str {
-        "the paper's steel bar on a 64 um steel plate at 200 and 800 m/s (2D plane strain): \
-         constant scalar against tensor smoothing (fpm; plain SPH baseline; hourglass control; \
+        "the paper's steel bar on a 64 um steel plate at 200 and 800 m/s (2D plane strain and \
+         3D): constant scalar against tensor smoothing (fpm; plain SPH baseline; hourglass control; \
          printed 1.2 MPa yield; Mie-Grueneisen steel), impact metrics against resolution, \
          figures like the paper's Fig. 2 and 3"
     }
@@ -426,7 +597,7 @@ impl Check for Impact {
         let pb = progress::bar(jobs.len() as u64, "impact", ctx.progress);
         let mut runs = Vec::new();
         for job in &jobs {
-            pb.set_message(format!("v{} {} N={}", job.speed.v, job.variant(), job.n));
+            pb.set_message(format!("v{} {} N={}", job.speed.v, job.label(), job.n));
             runs.push(run_job(job));
             pb.inc(1);
         }
@@ -483,6 +654,13 @@ fn rel_diff(a: f64, b: f64) -> f64 {
     }
 }
 
+/// The pass criterion (module docs): at least one run, no tensor/fpm run failed, no run with
+/// an energy-budget error at or above [`ENERGY_TOL`], the Fig. 2/3 figures written. Baseline
+/// failures do not enter.
+fn pass_policy(runs: usize, method_failed: usize, energy_bad: usize, figures_ok: bool) -> bool {
+    runs > 0 && method_failed == 0 && energy_bad == 0 && figures_ok
+}
+
 fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport, CheckError> {
     let mut rep = CheckReport::new("impact", tier);
     let speeds = [speed_800(), speed_200()];
@@ -493,6 +671,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
     // ---- time series CSV and the runs table ----
     let mut header = vec![
         "case",
+        "dim",
         "speed",
         "material",
         "smoothing",
@@ -514,6 +693,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
     let mut rt = Table::new(
         "runs",
         &[
+            "dim",
             "speed",
             "variant",
             "material",
@@ -530,11 +710,12 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
     );
     for r in runs {
         let j = &r.job;
-        let case = format!("cylinder-impact-{}-2d-{}", j.speed.v, j.variant());
+        let case = format!("cylinder-impact-{}-{}d-{}", j.speed.v, j.dim, j.variant());
         let hg: Cell = j.hourglass.map_or(Cell::Text("off".into()), Cell::Num);
         for s in &r.samples {
             let mut row: Vec<Cell> = vec![
                 case.clone().into(),
+                j.dim.into(),
                 j.speed.v.into(),
                 j.preset.into(),
                 j.smoothing.name().into(),
@@ -557,13 +738,14 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
         if let Some(e) = &r.error {
             let mut row: Vec<Cell> = vec![
                 case.clone().into(),
+                j.dim.into(),
                 j.speed.v.into(),
                 j.preset.into(),
                 j.smoothing.name().into(),
                 j.correction_name().into(),
                 hg.clone(),
                 (j.dx() * 1e6).into(),
-                Cell::Failed(format!("run failed: {e}")),
+                Cell::Failed(format!("run failed: {}", e.message)),
             ];
             row.extend(METRICS.iter().map(|_| Cell::Failed("run failed".into())));
             row.extend([
@@ -572,11 +754,12 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
                 r.particles.into(),
                 r.steps.into(),
                 r.wall.into(),
-                Cell::Text(format!("failed: {e}")),
+                Cell::Text(format!("failed: {}", e.message)),
             ]);
             ts.push(row);
         }
         rt.push(vec![
+            j.dim.into(),
             j.speed.v.into(),
             j.variant().into(),
             j.preset.into(),
@@ -594,15 +777,22 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
             },
             match &r.error {
                 None => "ok".into(),
-                Some(e) => Cell::Text(format!("failed: {e}")),
+                Some(e) => Cell::Text(format!("failed: {}", e.message)),
             },
         ]);
     }
 
-    // ---- pass / verdict ----
-    let pass = failed.is_empty() && e_bad.is_empty() && !runs.is_empty();
+    // ---- pass / verdict (the figures are checked at the end) ----
+    let method_failed: Vec<&Outcome> = failed.iter().copied().filter(|r| r.job.is_method()).collect();
+    let baseline_failed: Vec<&Outcome> = failed.iter().copied().filter(|r| !r.job.is_method()).collect();
     rep.metric("runs_total", runs.len() as f64);
     rep.metric("runs_failed", failed.len() as f64);
+    rep.metric("runs_failed_method", method_failed.len() as f64);
+    rep.metric("runs_failed_baseline", baseline_failed.len() as f64);
+    rep.metric(
+        "runs_baseline",
+        runs.iter().filter(|r| !r.job.is_method()).count() as f64,
+    );
     rep.metric("energy_err_max", e_max);
     rep.metric("hourglass_alpha", HOURGLASS_ALPHA);
 
@@ -615,6 +805,71 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
          `cases/cylinder-impact-<speed>-2d-tensor.toml` with resolution, smoothing, \
          correction, material and hourglass control set by the check.\n"
     );
+    let _ = writeln!(
+        md,
+        "## Pass criterion\n\n\
+         The method under test is tensor smoothing (eq. 18) with the `fpm` correction. The check \
+         **passes** when (1) every tensor/fpm run (2D and 3D, every speed, material and \
+         resolution, with and without hourglass control) reaches its end time, (2) the \
+         energy-budget error |E(t) - E(0)| / KE(0) of every run, at every output it reached, \
+         is below {ENERGY_TOL:e}, and (3) the Fig. 2 and Fig. 3 figures are written. A \
+         baseline run (constant scalar smoothing, or the `none` correction) that stops on a \
+         solver guard is a *finding*, not a failure of the check: the paper's claim is that \
+         scalar smoothing breaks down at 800 m/s. Such runs are listed in the failed-runs \
+         table below (step, time, particle, cause), show \"failed\" and the guard message in \
+         every table and CSV, and are counted in `runs_failed_baseline` (of `runs_baseline`). \
+         This run: {} of {} tensor/fpm runs failed, {} of {} baseline runs failed, largest \
+         energy error {}.\n",
+        method_failed.len(),
+        runs.iter().filter(|r| r.job.is_method()).count(),
+        baseline_failed.len(),
+        runs.iter().filter(|r| !r.job.is_method()).count(),
+        fmt_num(e_max)
+    );
+    md.push_str("## Failed runs\n\n");
+    if failed.is_empty() {
+        md.push_str("None: every run reached its end time.\n\n");
+    } else {
+        let rows: Vec<Vec<String>> = failed
+            .iter()
+            .map(|r| {
+                let e = r.error.as_ref().expect("failed runs have an error");
+                let last = r.samples.last().map_or(0.0, |x| x.t);
+                vec![
+                    format!("{} m/s", r.job.speed.v),
+                    format!("{}D", r.job.dim),
+                    r.job.variant(),
+                    fmt_num(r.job.dx() * 1e6),
+                    if r.job.is_method() { "method" } else { "baseline" }.to_owned(),
+                    e.step.map_or("-".to_owned(), |x| x.to_string()),
+                    e.time.map_or("-".to_owned(), |t| fmt_num(t * 1e6)),
+                    e.particle.map_or("-".to_owned(), |x| x.to_string()),
+                    e.cause.clone(),
+                    fmt_num(last * 1e6),
+                ]
+            })
+            .collect();
+        md.push_str(&md_table(
+            &[
+                "speed",
+                "dim",
+                "variant",
+                "dx um",
+                "role",
+                "step",
+                "t us",
+                "particle",
+                "cause",
+                "last output us",
+            ],
+            &rows,
+        ));
+        md.push_str(
+            "\n(particle: the id of the particle the guard fired on; \"-\" for a guard on the \
+             whole state, e.g. a collapsed time step. The metrics up to the last output reached \
+             are in the CSV; later outputs are rows marked failed.)\n\n",
+        );
+    }
     let _ = writeln!(md, "## Setup\n");
     let _ = writeln!(
         md,
@@ -675,6 +930,32 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
         plan.material_n800,
         plan.variant_n200
     );
+    {
+        let full = self::plan(Tier::Full);
+        let seq = |ns: &[usize]| {
+            format!(
+                "N = {:?} (dx = {} um)",
+                ns,
+                ns.iter()
+                    .map(|n| fmt_num(76.0 / *n as f64))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        };
+        let _ = writeln!(
+            md,
+            "- **Resolution sequences by tier** (each refinement about halves dx, so the metrics' \
+             convergence shows in the `*_vs_dx` plots and the cost in `wall_vs_dx` and the \
+             `*_vs_wall` plots): this report is the {} tier. The full tier runs 2D 800 m/s {}, \
+             2D 200 m/s {}, 3D 800 m/s {}, 3D 200 m/s {} (hours on 2 cores; a 3D 200 m/s run \
+             at N = 10 alone takes several minutes).\n",
+            tier.as_str(),
+            seq(&full.n800),
+            seq(&full.n200),
+            seq(&full.n3d800),
+            seq(&full.n3d200)
+        );
+    }
     let _ = writeln!(
         md,
         "**Metric definitions** (`sph_core::metrics`): `mixing_fraction` = fraction of \
@@ -695,8 +976,9 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
 
     // ---- comparison tables and claims ----
     let main_at = |v: u32, sm: SmoothingKind, n: usize| -> Option<&Outcome> {
-        runs.iter()
-            .find(|r| r.job.speed.v == v && r.job.smoothing == sm && r.job.n == n && r.job.is_main())
+        runs.iter().find(|r| {
+            r.job.dim == 2 && r.job.speed.v == v && r.job.smoothing == sm && r.job.n == n && r.job.is_main()
+        })
     };
     let mut claims: Vec<Vec<String>> = Vec::new();
     let mut figures: Vec<(String, String)> = Vec::new();
@@ -714,7 +996,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
         // Columns: every run at this speed and the finest dx, main ones first.
         let mut cols: Vec<&Outcome> = runs
             .iter()
-            .filter(|r| r.job.speed.v == s.v && r.job.n == finest)
+            .filter(|r| r.job.dim == 2 && r.job.speed.v == s.v && r.job.n == finest)
             .collect();
         cols.sort_by_key(|r| (!r.job.is_main(), r.job.variant()));
         let mut header: Vec<String> = vec!["metric".into()];
@@ -756,7 +1038,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
         md.push('\n');
         for r in &cols {
             if let Some(e) = &r.error {
-                let _ = writeln!(md, "- **{} failed:** {}", r.job.variant(), e);
+                let _ = writeln!(md, "- **{} failed:** {}", r.job.variant(), e.message);
             }
         }
 
@@ -919,64 +1201,19 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
         }
 
         // Figures like the paper's: body and eps_p, scalar (I) beside tensor (II).
-        if let (Some(a), Some(b)) = (
-            sc.and_then(|r| r.snapshot.as_ref()),
-            te.and_then(|r| r.snapshot.as_ref()),
+        let fig = if s.v == 800 { "fig3" } else { "fig2" };
+        if let Some(svg) = pair_figure(
+            &format!(
+                "{} m/s, t = {} us, dx = {} um: scalar (I) left, tensor (II) right",
+                s.v,
+                fmt_num(s.fig_t * 1e6),
+                fmt_num(dx_um)
+            ),
+            s,
+            dx_um,
+            (sc, te),
+            ("I: constant scalar h", "II: tensor h"),
         ) {
-            let eps_hi = a
-                .eps_p
-                .iter()
-                .chain(&b.eps_p)
-                .copied()
-                .fold(0.0f64, f64::max)
-                .max(1e-6);
-            let (fw, fh) = (560u32, 520u32);
-            let rad = marker_radius(s.v, dx_um, fw, fh);
-            let ti = |what: &str| format!("{} m/s, t = {} us, {what}", s.v, fmt_num(a.t * 1e6));
-            let pa =
-                plot::scatter_particles(&ti("body"), &a.xy, &a.body, ColourMode::Categorical, fw, fh, rad);
-            let pb =
-                plot::scatter_particles(&ti("body"), &b.xy, &b.body, ColourMode::Categorical, fw, fh, rad);
-            let ea = plot::scatter_particles(
-                &ti("eq. plastic strain"),
-                &a.xy,
-                &a.eps_p,
-                ColourMode::Continuous {
-                    min: 0.0,
-                    max: eps_hi,
-                },
-                fw,
-                fh,
-                rad,
-            );
-            let eb = plot::scatter_particles(
-                &ti("eq. plastic strain"),
-                &b.xy,
-                &b.eps_p,
-                ColourMode::Continuous {
-                    min: 0.0,
-                    max: eps_hi,
-                },
-                fw,
-                fh,
-                rad,
-            );
-            let fig = if s.v == 800 { "fig3" } else { "fig2" };
-            let svg = plot::panels(
-                &format!(
-                    "{} m/s, t = {} us, dx = {} um: scalar (I) left, tensor (II) right",
-                    s.v,
-                    fmt_num(a.t * 1e6),
-                    fmt_num(dx_um)
-                ),
-                &[
-                    (&pa, "I: constant scalar h, body (0 = bar, 1 = substrate)"),
-                    (&pb, "II: tensor h, body (0 = bar, 1 = substrate)"),
-                    (&ea, "I: constant scalar h, eq. plastic strain"),
-                    (&eb, "II: tensor h, eq. plastic strain"),
-                ],
-                2,
-            );
             figures.push((format!("{fig}_{}", s.key()), svg));
         }
     }
@@ -993,9 +1230,14 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
             let bad: Vec<String> = rs
                 .iter()
                 .filter_map(|r| {
-                    r.error
-                        .as_ref()
-                        .map(|e| format!("{} dx={} um: {e}", r.job.variant(), fmt_num(r.job.dx() * 1e6)))
+                    r.error.as_ref().map(|e| {
+                        format!(
+                            "{} dx={} um: {}",
+                            r.job.label(),
+                            fmt_num(r.job.dx() * 1e6),
+                            e.message
+                        )
+                    })
                 })
                 .collect();
             (rs.len() - bad.len(), rs.len(), bad)
@@ -1018,10 +1260,10 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
             format!("{ta}/{tn}"),
             verdict.to_owned(),
             if sbad.is_empty() && tbad.is_empty() {
-                "all fpm runs at 800 m/s, every material and resolution, to 0.05 us; none failed".to_owned()
+                "all fpm runs at 800 m/s, every material, resolution and dimension, to 0.05 us; none failed".to_owned()
             } else {
                 format!(
-                    "all fpm runs at 800 m/s, every material and resolution, to 0.05 us; failed: {}",
+                    "all fpm runs at 800 m/s, every material, resolution and dimension, to 0.05 us; failed: {}",
                     sbad.iter().chain(&tbad).cloned().collect::<Vec<_>>().join("; ")
                 )
             },
@@ -1147,14 +1389,14 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
             let rad = marker_radius(800, h.job.dx() * 1e6, 560, 520);
             let mode = ColourMode::Continuous { min: lo, max: hi };
             let ti = format!("800 m/s, t = {} us, pressure (GPa)", fmt_num(a.t * 1e6));
-            let pa = plot::scatter_particles(&ti, &a.xy, &a.pressure, mode, 560, 520, rad);
-            let pb = plot::scatter_particles(&ti, &b.xy, &b.pressure, mode, 560, 520, rad);
+            let pa = particles_fig(&ti, &a.xy, &a.pressure, mode, 560, 520, rad);
+            let pb = particles_fig(&ti, &b.xy, &b.pressure, mode, 560, 520, rad);
             let tb = format!(
                 "800 m/s, t = {} us, body (0 = bar, 1 = substrate)",
                 fmt_num(a.t * 1e6)
             );
-            let ea = plot::scatter_particles(&tb, &a.xy, &a.body, ColourMode::Categorical, 560, 520, rad);
-            let eb = plot::scatter_particles(&tb, &b.xy, &b.body, ColourMode::Categorical, 560, 520, rad);
+            let ea = particles_fig(&tb, &a.xy, &a.body, ColourMode::Categorical, 560, 520, rad);
+            let eb = particles_fig(&tb, &b.xy, &b.body, ColourMode::Categorical, 560, 520, rad);
             let svg = plot::panels(
                 &format!("800 m/s tensor: without (left) and with (right) hourglass control, alpha = {HOURGLASS_ALPHA}"),
                 &[
@@ -1174,12 +1416,14 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
     // ---- baseline figure: plain SPH at 800 ----
     {
         let none_sc = runs.iter().find(|r| {
-            r.job.speed.v == 800
+            r.job.dim == 2
+                && r.job.speed.v == 800
                 && r.job.correction == Correction::None
                 && r.job.smoothing == SmoothingKind::ConstantScalar
         });
         let none_te = runs.iter().find(|r| {
-            r.job.speed.v == 800
+            r.job.dim == 2
+                && r.job.speed.v == 800
                 && r.job.correction == Correction::None
                 && r.job.smoothing == SmoothingKind::Tensor
         });
@@ -1190,8 +1434,8 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
             let n = none_sc.map_or(1, |r| r.job.n);
             let rad = marker_radius(800, 76.0 / n as f64, 560, 520);
             let ti = format!("800 m/s, t = {} us, body", fmt_num(a.t * 1e6));
-            let pa = plot::scatter_particles(&ti, &a.xy, &a.body, ColourMode::Categorical, 560, 520, rad);
-            let pb = plot::scatter_particles(&ti, &b.xy, &b.body, ColourMode::Categorical, 560, 520, rad);
+            let pa = particles_fig(&ti, &a.xy, &a.body, ColourMode::Categorical, 560, 520, rad);
+            let pb = particles_fig(&ti, &b.xy, &b.body, ColourMode::Categorical, 560, 520, rad);
             figures.push((
                 "baseline_none_v800".into(),
                 plot::side_by_side(
@@ -1208,10 +1452,9 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
     md.push_str("## Printed yield (1.2 MPa) and Mie-Grueneisen steel (Y0 = 0.34 GPa)\n\n");
     {
         let mut rows = Vec::new();
-        for r in runs
-            .iter()
-            .filter(|r| r.job.preset != "paper-steel" || r.job.correction != Correction::Fpm)
-        {
+        for r in runs.iter().filter(|r| {
+            r.job.dim == 2 && (r.job.preset != "paper-steel" || r.job.correction != Correction::Fpm)
+        }) {
             let x = r.at(r.job.speed.fig_t);
             let g = |name: &str| x.map_or("failed".to_owned(), |x| fmt_num(metric(&x.m, name)));
             rows.push(vec![
@@ -1229,7 +1472,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
                 x.map_or("failed".to_owned(), |x| fmt_num(x.eps_p_max)),
                 match &r.error {
                     None => "ok".into(),
-                    Some(e) => format!("failed: {e}"),
+                    Some(e) => format!("failed: {}", e.message),
                 },
             ]);
         }
@@ -1254,6 +1497,9 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
         md.push('\n');
     }
 
+    // ---- 3D ----
+    three_d_section(&mut md, &mut rep, &mut figures, plan, runs);
+
     // ---- figures in the body ----
     md.push_str("## Figures\n\n");
     for (name, _) in &figures {
@@ -1264,25 +1510,38 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
     }
 
     // ---- plots against resolution ----
-    let main_series = |f: &dyn Fn(&Outcome) -> Option<f64>| -> Vec<Series> {
+    // One series per (speed, dimension, smoothing) of the main study, x = dx or wall time.
+    let series_by = |x: &dyn Fn(&Outcome) -> f64, f: &dyn Fn(&Outcome) -> Option<f64>| -> Vec<Series> {
         let mut out = Vec::new();
-        for s in &speeds {
-            for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
-                let pts: Vec<(f64, f64)> = runs
-                    .iter()
-                    .filter(|r| r.job.speed.v == s.v && r.job.smoothing == sm && r.job.is_main())
-                    .filter_map(|r| f(r).map(|y| (r.job.dx() * 1e6, y)))
-                    .collect();
-                let label = if sm == SmoothingKind::Tensor {
-                    "tensor"
-                } else {
-                    "scalar"
-                };
-                out.push(Series::new(format!("{} m/s {label}", s.v), pts));
+        for dim in [2, 3] {
+            for s in &speeds {
+                for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
+                    let pts: Vec<(f64, f64)> = runs
+                        .iter()
+                        .filter(|r| {
+                            r.job.dim == dim
+                                && r.job.speed.v == s.v
+                                && r.job.smoothing == sm
+                                && r.job.is_main()
+                        })
+                        .filter_map(|r| f(r).map(|y| (x(r), y)))
+                        .collect();
+                    if pts.is_empty() && dim == 3 {
+                        continue;
+                    }
+                    let label = if sm == SmoothingKind::Tensor {
+                        "tensor"
+                    } else {
+                        "scalar"
+                    };
+                    out.push(Series::new(format!("{} m/s {dim}D {label}", s.v), pts));
+                }
             }
         }
         out
     };
+    let main_series = |f: &dyn Fn(&Outcome) -> Option<f64>| series_by(&|r: &Outcome| r.job.dx() * 1e6, f);
+    let wall_series = |f: &dyn Fn(&Outcome) -> Option<f64>| series_by(&|r: &Outcome| r.wall.max(1e-3), f);
     for (name, g) in METRICS {
         let series = main_series(&|r: &Outcome| r.at(r.job.speed.fig_t).map(|x| g(&x.m)));
         let svg = plot::linear(
@@ -1292,6 +1551,29 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
             &series,
         )?;
         rep.plot(format!("{name}_vs_dx"), svg);
+    }
+    // Against run time: the shape metrics and the particle-scale ones that the paper's claims
+    // rest on (a completed run only: a failed run's wall time is not that of the whole run).
+    for name in [
+        "crater_depth_um",
+        "bar_length_um",
+        "mushroom_width_um",
+        "mixing_fraction",
+        "smoothness",
+    ] {
+        let series = wall_series(&|r: &Outcome| {
+            if r.error.is_some() {
+                return None;
+            }
+            r.at(r.job.speed.fig_t).map(|x| metric(&x.m, name))
+        });
+        let svg = plot::linear(
+            &format!("{name} at the figure time against run time"),
+            "wall time (s)",
+            name,
+            &series,
+        )?;
+        rep.plot(format!("{name}_vs_wall"), svg);
     }
     let series = main_series(&|r: &Outcome| r.error.is_none().then_some(r.wall));
     rep.plot(
@@ -1318,37 +1600,61 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
     for (k, v) in metrics_extra {
         rep.metric(format!("claims_{k}"), v);
     }
-    let verdict = if pass {
+    let figures_ok = ["fig3_v800", "fig2_v200"]
+        .iter()
+        .all(|f| rep.plots.iter().any(|p| p.name == *f));
+    let pass = pass_policy(runs.len(), method_failed.len(), e_bad.len(), figures_ok);
+    rep.metric("figures_written", if figures_ok { 1.0 } else { 0.0 });
+    let base = format!(
+        "tensor/fpm runs failed: {}/{}; baseline (scalar / none) runs failed: {}/{}{}; energy \
+         error max {} (bound {ENERGY_TOL:e}); figures {}; paper claims supported: {}/{}",
+        method_failed.len(),
+        runs.iter().filter(|r| r.job.is_method()).count(),
+        baseline_failed.len(),
+        runs.iter().filter(|r| !r.job.is_method()).count(),
+        if baseline_failed.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " ({})",
+                baseline_failed
+                    .iter()
+                    .map(|r| format!(
+                        "v{} {} dx={}",
+                        r.job.speed.v,
+                        r.job.label(),
+                        fmt_num(r.job.dx() * 1e6)
+                    ))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        },
+        fmt_num(e_max),
+        if figures_ok { "written" } else { "missing" },
+        held.len(),
+        claims.len()
+    );
+    let verdict = if !method_failed.is_empty() {
         format!(
-            "{} runs completed, energy error <= {} (< {ENERGY_TOL:e}); paper claims supported: {}/{}",
-            runs.len(),
-            fmt_num(e_max),
-            held.len(),
-            claims.len()
-        )
-    } else if !failed.is_empty() {
-        format!(
-            "{} of {} runs failed ({}); energy error max {}",
-            failed.len(),
-            runs.len(),
-            failed
+            "FAIL: tensor/fpm run(s) failed ({}); {base}",
+            method_failed
                 .iter()
                 .map(|r| format!(
                     "v{} {} dx={}",
                     r.job.speed.v,
-                    r.job.variant(),
+                    r.job.label(),
                     fmt_num(r.job.dx() * 1e6)
                 ))
                 .collect::<Vec<_>>()
-                .join(", "),
-            fmt_num(e_max)
+                .join(", ")
         )
-    } else {
+    } else if !e_bad.is_empty() {
         format!(
-            "energy error {} above {ENERGY_TOL:e} in {} run(s)",
-            fmt_num(e_max),
+            "FAIL: energy error above the bound in {} run(s); {base}",
             e_bad.len()
         )
+    } else {
+        base
     };
     rep.verdict(pass, verdict);
     Ok(rep)
@@ -1359,4 +1665,430 @@ fn marker_radius(speed: u32, dx_um: f64, w: u32, h: u32) -> u32 {
     let ((x0, x1), (y0, y1)) = window(speed);
     let scale = (f64::from(w) * 0.8 / ((x1 - x0) * 1e6)).min(f64::from(h) * 0.8 / ((y1 - y0) * 1e6));
     (0.45 * dx_um * scale).round().max(1.0) as u32
+}
+
+/// Supersampling of the particle rasters (pixels per SVG pixel along each axis).
+const RASTER_SUPERSAMPLE: u32 = 2;
+
+/// A particle figure: particles painted into a PNG embedded in the SVG (a vector circle per
+/// particle made the 800 m/s figures 3 MB).
+fn particles_fig(
+    title: &str,
+    xy: &[(f64, f64)],
+    values: &[f64],
+    mode: ColourMode,
+    w: u32,
+    h: u32,
+    radius: u32,
+) -> String {
+    plot::raster_particles(title, xy, values, mode, w, h, radius, RASTER_SUPERSAMPLE)
+}
+
+/// Fig. 2/3-style panels of two runs at the speed's figure time: body (top) and equivalent
+/// plastic strain (bottom), `a` left, `b` right, with a shared strain colour scale. A run
+/// without a snapshot (it stopped before the figure time) gets a panel saying so. `None` if
+/// neither has one.
+fn pair_figure(
+    title: &str,
+    s: &Speed,
+    dx_um: f64,
+    (ra, rb): (Option<&Outcome>, Option<&Outcome>),
+    (na, nb): (&str, &str),
+) -> Option<String> {
+    fn snap(r: Option<&Outcome>) -> Option<&Snapshot> {
+        r.and_then(|r| r.snapshot.as_ref())
+    }
+    if snap(ra).is_none() && snap(rb).is_none() {
+        return None;
+    }
+    let eps_hi = [snap(ra), snap(rb)]
+        .iter()
+        .flatten()
+        .flat_map(|x| x.eps_p.iter().copied())
+        .fold(0.0f64, f64::max)
+        .max(1e-6);
+    let (fw, fh) = (560u32, 520u32);
+    let rad = marker_radius(s.v, dx_um, fw, fh);
+    let empty = Snapshot::default();
+    let panel = |r: Option<&Outcome>, what: &str, body: bool| -> String {
+        let x = snap(r).unwrap_or(&empty);
+        let ti = match (snap(r), r.and_then(|r| r.error.as_ref())) {
+            (Some(_), _) => format!("{} m/s, t = {} us, {what}", s.v, fmt_num(s.fig_t * 1e6)),
+            (None, Some(e)) => format!("run failed before t = {} us: {}", fmt_num(s.fig_t * 1e6), e.cause),
+            (None, None) => "no run".to_owned(),
+        };
+        if body {
+            particles_fig(&ti, &x.xy, &x.body, ColourMode::Categorical, fw, fh, rad)
+        } else {
+            let mode = ColourMode::Continuous {
+                min: 0.0,
+                max: eps_hi,
+            };
+            particles_fig(&ti, &x.xy, &x.eps_p, mode, fw, fh, rad)
+        }
+    };
+    let (pa, pb) = (panel(ra, "body", true), panel(rb, "body", true));
+    let (ea, eb) = (
+        panel(ra, "eq. plastic strain", false),
+        panel(rb, "eq. plastic strain", false),
+    );
+    let t = |n: &str, w: &str| format!("{n}, {w}");
+    Some(plot::panels(
+        title,
+        &[
+            (&pa, &t(na, "body (0 = bar, 1 = substrate)")),
+            (&pb, &t(nb, "body (0 = bar, 1 = substrate)")),
+            (&ea, &t(na, "eq. plastic strain")),
+            (&eb, &t(nb, "eq. plastic strain")),
+        ],
+        2,
+    ))
+}
+
+/// The 3D part of the report: setup, the scalar/tensor pair at the finest 3D resolution per
+/// speed (with the baseline or the width-study run beside it), the 800 m/s claims in 3D, the
+/// substrate-width study at 200 m/s, headline metrics `v<speed>_3d_<smoothing>_<metric>`, and
+/// mid-plane-slice figures.
+fn three_d_section(
+    md: &mut String,
+    rep: &mut CheckReport,
+    figures: &mut Vec<(String, String)>,
+    plan: &Plan,
+    runs: &[Outcome],
+) {
+    md.push_str("## 3D: cylinder on a square plate\n\n");
+    if plan.n3d800.is_empty() && plan.n3d200.is_empty() {
+        md.push_str("(no 3D runs at this tier)\n\n");
+        return;
+    }
+    let hw = HALF_WIDTH_3D;
+    let _ = writeln!(
+        md,
+        "A steel cylinder (radius 38 um, length 190 um, axis z) on a free-standing square plate \
+         64 um thick (round(64 um / dx) rows) and {} mm wide (half-width {} mm), paper-steel, \
+         fpm, the same viscosity and CFL as in 2D; cases \
+         `cases/cylinder-impact-<speed>-3d-<smoothing>.toml`. Resolutions: 800 m/s N = {:?}, \
+         200 m/s N = {:?} (dx = 76 um / N); plain SPH (`none`, scalar h) at 800 m/s and the \
+         width study at 200 m/s at the coarsest. Figures are the mid-plane slice: the lattice layer nearest to y = 0 \
+         (|y - y_c| < dx/2).\n\n\
+         **Substrate width.** 800 m/s: the longitudinal wave (c_L = {C_L} m/s) leaving the \
+         impact zone at 38 um covers {} um by the figure time 0.03 us, so it has not reached \
+         the edges ({} um < {} um); reflected and back it returns to the crater after \
+         2 (W/2 - 38 um) / c_L = {} us, later than the last output 0.05 us. 200 m/s: by 0.55 us \
+         the wave covers {} mm, more than any affordable plate, so the argument is the crater \
+         region (the footprint and the mushroom lie within |x|, |y| < 60 um, a fifth of the \
+         half-width; what returns from the edges is elastic and of small amplitude), measured \
+         below by running the tensor case also on a plate half as wide.\n",
+        fmt_num(2.0 * hw * 1e3),
+        fmt_num(hw * 1e3),
+        plan.n3d800,
+        plan.n3d200,
+        fmt_num(C_L * 0.03e-6 * 1e6),
+        fmt_num((BAR_RADIUS + C_L * 0.03e-6) * 1e6),
+        fmt_num(hw * 1e6),
+        fmt_num(2.0 * (hw - BAR_RADIUS) / C_L * 1e6),
+        fmt_num(C_L * 0.55e-6 * 1e3),
+    );
+    let find = |v: u32, n: usize, f: &dyn Fn(&Job) -> bool| -> Option<&Outcome> {
+        runs.iter()
+            .find(|r| r.job.dim == 3 && r.job.speed.v == v && r.job.n == n && f(&r.job))
+    };
+    for s in [speed_800(), speed_200()] {
+        let Some(&finest) = plan.n3d(s.v).iter().max() else {
+            continue;
+        };
+        let coarse = plan.n3d(s.v).first().copied().unwrap_or(finest);
+        let sc = find(s.v, finest, &|j| {
+            j.is_main() && j.smoothing == SmoothingKind::ConstantScalar
+        });
+        let te = find(s.v, finest, &|j| {
+            j.is_main() && j.smoothing == SmoothingKind::Tensor
+        });
+        let extra = find(s.v, coarse, &|j| !j.is_main());
+        let mut cols: Vec<&Outcome> = [sc, te].into_iter().flatten().collect();
+        let extra_n = extra.map(|r| r.job.n);
+        if let Some(x) = extra {
+            cols.push(x);
+        }
+        let dx_um = 76.0 / finest as f64;
+        let _ = writeln!(
+            md,
+            "### 3D, {} m/s at t = {} us, dx = {} um{}\n",
+            s.v,
+            fmt_num(s.fig_t * 1e6),
+            fmt_num(dx_um),
+            match extra_n {
+                Some(n) if n != finest => format!(" (last column: dx = {} um)", fmt_num(76.0 / n as f64)),
+                _ => String::new(),
+            }
+        );
+        let cell = |r: &Outcome, f: &dyn Fn(&Sample) -> f64| -> String {
+            match (r.at(s.fig_t), &r.error) {
+                (Some(x), _) => fmt_num(f(x)),
+                (None, Some(_)) => "failed".into(),
+                (None, None) => "missing".into(),
+            }
+        };
+        let mut rows: Vec<Vec<String>> = Vec::new();
+        for (name, g) in METRICS {
+            let mut row = vec![format!("`{name}`")];
+            row.extend(cols.iter().map(|r| cell(r, &|x: &Sample| g(&x.m))));
+            rows.push(row);
+        }
+        let mut row = vec!["`energy_err` (max)".to_owned()];
+        row.extend(cols.iter().map(|r| {
+            if r.samples.is_empty() {
+                "failed".to_owned()
+            } else {
+                fmt_num(r.energy_err_max())
+            }
+        }));
+        rows.push(row);
+        let mut row = vec!["particles / steps / wall s / status".to_owned()];
+        row.extend(cols.iter().map(|r| {
+            format!(
+                "{} / {} / {} / {}",
+                r.particles,
+                r.steps,
+                fmt_num(r.wall),
+                r.error
+                    .as_ref()
+                    .map_or("ok".to_owned(), |e| format!("failed: {}", e.message))
+            )
+        }));
+        rows.push(row);
+        let mut header = vec!["metric".to_owned()];
+        header.extend(cols.iter().map(|r| r.job.variant()));
+        let hdr: Vec<&str> = header.iter().map(String::as_str).collect();
+        md.push_str(&md_table(&hdr, &rows));
+        md.push('\n');
+
+        for (label, r) in [("scalar", sc), ("tensor", te)] {
+            let Some(r) = r else { continue };
+            if let Some(x) = r.at(s.fig_t) {
+                for (name, g) in METRICS {
+                    rep.metric(format!("{}_3d_{label}_{name}", s.key()), g(&x.m));
+                }
+            }
+            if !r.samples.is_empty() {
+                rep.metric(format!("{}_3d_{label}_energy_err", s.key()), r.energy_err_max());
+            }
+            rep.metric(format!("{}_3d_{label}_wall_seconds", s.key()), r.wall);
+        }
+
+        // The 800 m/s claims in 3D (same verdict rule as in 2D).
+        if let (800, Some(a), Some(b)) = (
+            s.v,
+            sc.and_then(|r| r.at(s.fig_t)),
+            te.and_then(|r| r.at(s.fig_t)),
+        ) {
+            let (a, b) = (&a.m, &b.m);
+            let fr = |m: &ImpactMetrics| m.fragments > 1 || m.debris_particles > 0;
+            let rows: Vec<Vec<String>> = vec![
+                vec![
+                    "less mixing".into(),
+                    "`mixing_fraction`".into(),
+                    fmt_num(a.mixing_fraction),
+                    fmt_num(b.mixing_fraction),
+                    lower_verdict(a.mixing_fraction, b.mixing_fraction, 1e-4).into(),
+                ],
+                vec![
+                    "no numerical fracture".into(),
+                    "`fragments`".into(),
+                    a.fragments.to_string(),
+                    b.fragments.to_string(),
+                    match (fr(a), fr(b)) {
+                        (true, false) => "yes",
+                        (false, false) => "no (neither fractures)",
+                        (_, true) => "no (tensor fractures too)",
+                    }
+                    .into(),
+                ],
+                vec![
+                    "less clustering".into(),
+                    "`clustering_fraction`".into(),
+                    fmt_num(a.clustering_fraction),
+                    fmt_num(b.clustering_fraction),
+                    lower_verdict(a.clustering_fraction, b.clustering_fraction, 1e-5).into(),
+                ],
+                vec![
+                    "better symmetry".into(),
+                    "`symmetry_rms`".into(),
+                    fmt_num(a.symmetry_rms),
+                    fmt_num(b.symmetry_rms),
+                    lower_verdict(a.symmetry_rms, b.symmetry_rms, 1e-6).into(),
+                ],
+                vec![
+                    "smoother solution".into(),
+                    "`smoothness`".into(),
+                    fmt_num(a.smoothness),
+                    fmt_num(b.smoothness),
+                    lower_verdict(a.smoothness, b.smoothness, 1e-6).into(),
+                ],
+            ];
+            md.push_str(
+                "The paper's 800 m/s claims in 3D at this resolution (same rule as the 2D claims table):\n\n",
+            );
+            md.push_str(&md_table(
+                &[
+                    "claim (tensor vs scalar)",
+                    "metric",
+                    "scalar",
+                    "tensor",
+                    "supported?",
+                ],
+                &rows,
+            ));
+            md.push('\n');
+        }
+
+        // Width study (200 m/s): the tensor run on the narrow plate against the same run on the
+        // standard plate, at every output time.
+        if s.v == 200 {
+            let wide = find(s.v, coarse, &|j| {
+                j.is_main() && j.smoothing == SmoothingKind::Tensor
+            });
+            if let (Some(w), Some(nr)) = (wide, extra) {
+                let _ = writeln!(
+                    md,
+                    "**Width study** (200 m/s, tensor, dx = {} um): crater depth on plates of \
+                     half-width {} mm and {} mm at every output.\n",
+                    fmt_num(w.job.dx() * 1e6),
+                    fmt_num(HALF_WIDTH_3D * 1e3),
+                    fmt_num(HALF_WIDTH_3D_NARROW * 1e3)
+                );
+                let mut rows = Vec::new();
+                let mut worst: f64 = 0.0;
+                for x in w.samples.iter().filter(|x| x.t > 0.0) {
+                    let y = nr.at(x.t);
+                    let d = y.map(|y| rel_diff(x.m.crater_depth, y.m.crater_depth));
+                    if let Some(d) = d {
+                        worst = worst.max(d);
+                    }
+                    rows.push(vec![
+                        fmt_num(x.t * 1e6),
+                        fmt_num(x.m.crater_depth * 1e6),
+                        y.map_or("failed".into(), |y| fmt_num(y.m.crater_depth * 1e6)),
+                        d.map_or("failed".into(), fmt_num),
+                        fmt_num(x.m.mushroom_width * 1e6),
+                        y.map_or("failed".into(), |y| fmt_num(y.m.mushroom_width * 1e6)),
+                    ]);
+                }
+                md.push_str(&md_table(
+                    &[
+                        "t us",
+                        &format!("crater um, hw {} mm", fmt_num(HALF_WIDTH_3D * 1e3)),
+                        &format!("crater um, hw {} mm", fmt_num(HALF_WIDTH_3D_NARROW * 1e3)),
+                        "relative difference",
+                        &format!("mushroom um, hw {} mm", fmt_num(HALF_WIDTH_3D * 1e3)),
+                        &format!("mushroom um, hw {} mm", fmt_num(HALF_WIDTH_3D_NARROW * 1e3)),
+                    ],
+                    &rows,
+                ));
+                let at_fig = match (w.at(s.fig_t), nr.at(s.fig_t)) {
+                    (Some(a), Some(b)) => Some(rel_diff(a.m.crater_depth, b.m.crater_depth)),
+                    _ => None,
+                };
+                if let Some(d) = at_fig {
+                    rep.metric("v200_3d_width_crater_rel_diff", d);
+                }
+                rep.metric("v200_3d_width_crater_rel_diff_max", worst);
+                let _ = writeln!(
+                    md,
+                    "\nLargest relative difference of the crater depth between the two widths: \
+                     {} ({} at the figure time). {}\n",
+                    fmt_num(worst),
+                    at_fig.map_or("failed".to_owned(), fmt_num),
+                    if worst <= 0.05 {
+                        "Halving the plate changes the crater by at most 5 %, so the standard \
+                         plate (twice as wide) is wide enough for the crater at this resolution."
+                    } else {
+                        "Halving the plate changes the crater by more than 5 %: the plate's \
+                         width (its inertia and the waves from its edges) matters for the crater \
+                         at 200 m/s, so the 3D crater depth is a property of this plate, not of \
+                         an infinite substrate."
+                    }
+                );
+            }
+        }
+
+        // Mid-plane-slice figure.
+        let fig = if s.v == 800 { "fig3" } else { "fig2" };
+        if let Some(svg) = pair_figure(
+            &format!(
+                "3D mid-plane slice, {} m/s, t = {} us, dx = {} um: scalar (I) left, tensor (II) right",
+                s.v,
+                fmt_num(s.fig_t * 1e6),
+                fmt_num(dx_um)
+            ),
+            &s,
+            dx_um,
+            (sc, te),
+            ("I: constant scalar h", "II: tensor h"),
+        ) {
+            figures.push((format!("{fig}_{}_3d", s.key()), svg));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pass_policy_ignores_baseline_failures_only() {
+        assert!(pass_policy(21, 0, 0, true));
+        assert!(
+            !pass_policy(21, 1, 0, true),
+            "a tensor/fpm failure fails the check"
+        );
+        assert!(
+            !pass_policy(21, 0, 1, true),
+            "an energy-budget error fails the check"
+        );
+        assert!(!pass_policy(21, 0, 0, false), "missing figures fail the check");
+        assert!(!pass_policy(0, 0, 0, true), "no runs");
+    }
+
+    #[test]
+    fn method_and_baseline_roles() {
+        let mut j = jobs(&plan(Tier::Standard))
+            .into_iter()
+            .find(|j| j.dim == 3)
+            .expect("a 3D job at the standard tier");
+        j.smoothing = SmoothingKind::Tensor;
+        j.correction = Correction::Fpm;
+        assert!(j.is_method());
+        j.correction = Correction::None;
+        assert!(!j.is_method());
+        j.correction = Correction::Fpm;
+        j.smoothing = SmoothingKind::ConstantScalar;
+        assert!(!j.is_method());
+    }
+
+    /// A tiny 3D run (N = 2, dx = 38 um) goes through the whole 3D path: scene from the 3D
+    /// case file, square plate, metrics at every output, a mid-plane-slice snapshot.
+    #[test]
+    fn tiny_3d_run_completes_with_slice() {
+        let job = Job {
+            speed: speed_800(),
+            dim: 3,
+            half_width: Some(0.152e-3),
+            n: 2,
+            preset: "paper-steel",
+            smoothing: SmoothingKind::Tensor,
+            correction: Correction::Fpm,
+            hourglass: None,
+        };
+        let r = run_job(&job);
+        assert!(r.error.is_none(), "{:?}", r.error);
+        assert_eq!(r.samples.len(), 1 + job.speed.outputs.len());
+        let last = r.samples.last().unwrap();
+        assert!(last.energy_err < ENERGY_TOL, "{}", last.energy_err);
+        assert!(last.m.crater_depth > 0.0 && last.m.bar_length > 0.0);
+        let snap = r.snapshot.as_ref().expect("snapshot at 0.03 us");
+        // N even: the slice is the layer at y = dx/2, one of two columns of the bar's 2 x 2
+        // cross-section; fewer particles than the whole set.
+        assert!(!snap.xy.is_empty() && snap.xy.len() < r.particles);
+    }
 }
