@@ -1,27 +1,43 @@
-//! Check `stability`: robustness of the solver and of the scene parser.
+//! Check `stability`: the stability map of the solver on stiff and extreme cases, and the
+//! robustness of the scene parser.
 //!
 //! 1. **Largest stable Courant number** per correction (fpm, gradient-only, none) x smoothing
-//!    (constant scalar, tensor) on a free 8x8 2D elastic block (`paper_steel_elastic`, smooth
-//!    initial velocity ~10 m/s) over a fixed number of steps. Stable: no guard tripped and
-//!    `max |v|` never above 3x its initial value (kinetic energy of the physical state bounded;
-//!    the compatible update keeps kinetic + internal constant, so a bounded kinetic energy is
-//!    the meaningful part). Deterministic bisection on `cfl` in [0.1, 2.0] to 0.05. A value of
-//!    0 means: not stable even at 0.1.
-//! 2. **Degenerate neighbourhoods** (2D): a lone particle next to a block, a collinear row, a
+//!    (constant scalar, tensor) on a free `n x n` 2D block with a smooth initial velocity, over
+//!    a fixed number of steps, for an elastic case (`paper_steel_elastic`, ~10 m/s) and an
+//!    elastic-plastic one (`paper_steel`, Y = 1.2 GPa, ~200 m/s: strains of ~2 %, beyond
+//!    yield). Stable: no guard tripped, `max |v|` never above 3x its initial value, and the
+//!    energy budget and linear momentum bounded (relative drift below 1e-6: both are exact to
+//!    round-off until the run blows up). Deterministic bisection on `cfl` in [0.1, 2.0] to
+//!    0.05. A value of 0 means: not stable even at 0.1.
+//! 2. **Near-incompressible materials** ([`incompressible`]), **stiff against soft bodies in
+//!    contact** ([`contact`]), **impact speeds to 6 km/s** ([`hypervelocity`]), **tension**
+//!    (bar and rubber rings, [`tension`]) and **sustained shear** ([`shear`]): each a table of
+//!    survival, time step, energy error and the case's own metrics, failed runs marked failed
+//!    with the guard's message.
+//! 3. **Degenerate neighbourhoods** (2D): a lone particle next to a block, a collinear row, a
 //!    two-particle fragment. The operator is built (fallbacks counted) and a few solver steps
 //!    are taken; the outcome is either "continued" (with the solver's fallback count) or the
 //!    guard's error message (which names step, time, particle and cause).
-//! 3. **Bad inputs**: a deterministic generator of malformed scene texts (truncations, wrong
+//! 4. **Bad inputs**: a deterministic generator of malformed scene texts (truncations, wrong
 //!    types, unknown fields, negative density/dx/end, an inline material with negative moduli
 //!    (Poisson ratio out of range), overlapping bodies) fed to `Scene::from_toml_str` under
 //!    `catch_unwind`. Every error must name a field or the file; no input may panic.
 //!
 //! Pass: no bad input panicked, every returned error names a field or the file, and every
 //! degenerate case either continued with fallbacks counted or stopped with an error naming
-//! step/time/particle. The stable Courant numbers are reported, not required.
+//! step/time/particle. The stability map (Courant numbers, survival at extreme loads) is
+//! reported, not required: a variant that does not survive a case is a finding.
+
+pub mod common;
+pub mod contact;
+pub mod hypervelocity;
+pub mod incompressible;
+pub mod shear;
+pub mod tension;
 
 use std::fmt::Write as _;
 use std::panic::{self, AssertUnwindSafe};
+use std::time::Instant;
 
 use sph_core::material::{self, Material};
 use sph_core::operator::{build_from_tensors, Correction, OperatorConfig};
@@ -39,14 +55,21 @@ pub struct Stability;
 const DX: f64 = 1e-3;
 /// Smoothing length in spacings.
 const ETA: f64 = 1.3;
-/// Amplitude of the initial velocity field (m/s).
+/// Amplitude of the initial velocity field (m/s), elastic case.
 const V0: f64 = 10.0;
+/// Amplitude of the initial velocity field (m/s), elastic-plastic case: strains of order
+/// `V / c_L ~ 2 %`, ten times the yield strain of `paper_steel`.
+const V0_PLASTIC: f64 = 200.0;
 /// Bisection bracket and resolution of the Courant number.
 const CFL_LO: f64 = 0.1;
 const CFL_HI: f64 = 2.0;
 const CFL_TOL: f64 = 0.05;
 /// Growth of `max |v|` over its initial value that counts as unstable.
 const GROWTH: f64 = 3.0;
+/// Drift of the energy budget (relative to the initial kinetic energy) and of the linear
+/// momentum (relative to `sum m |v|`) that counts as unstable: both are exact to round-off in
+/// a stable run.
+const DRIFT: f64 = 1e-6;
 
 struct Plan {
     n: usize,
@@ -75,35 +98,54 @@ fn plan(tier: Tier) -> Plan {
 }
 
 fn variant_key(v: Correction) -> &'static str {
-    match v {
-        Correction::Fpm => "fpm",
-        Correction::GradientOnly => "gradient_only",
-        Correction::None => "none",
-    }
+    common::corr_key(v)
 }
 
 fn smoothing_key(s: SmoothingModel) -> &'static str {
-    match s {
-        SmoothingModel::ConstantScalar => "scalar",
-        SmoothingModel::Tensor => "tensor",
-        _ => "other",
-    }
+    common::smooth_key(s)
 }
 
 fn config(correction: Correction, smoothing: SmoothingModel, cfl: f64) -> SolverConfig {
-    SolverConfig {
-        cfl,
-        smoothing,
-        operator: OperatorConfig {
-            correction,
-            ..Default::default()
-        },
-        ..Default::default()
+    common::config(correction, smoothing, cfl)
+}
+
+/// The two cases of the Courant-number study.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum CflCase {
+    Elastic,
+    Plastic,
+}
+
+impl CflCase {
+    fn material(self) -> Material {
+        match self {
+            CflCase::Elastic => material::paper_steel_elastic(),
+            CflCase::Plastic => material::paper_steel(),
+        }
+    }
+    fn v0(self) -> f64 {
+        match self {
+            CflCase::Elastic => V0,
+            CflCase::Plastic => V0_PLASTIC,
+        }
+    }
+    fn name(self) -> &'static str {
+        match self {
+            CflCase::Elastic => "elastic",
+            CflCase::Plastic => "elastic-plastic",
+        }
+    }
+    /// Suffix of the metric names (the elastic names are the original ones).
+    fn suffix(self) -> &'static str {
+        match self {
+            CflCase::Elastic => "",
+            CflCase::Plastic => "_plastic",
+        }
     }
 }
 
-/// A free `n x n` block with a smooth rotating and expanding velocity field of ~`V0`.
-fn block(n: usize, mat: &Material) -> Particles<2> {
+/// A free `n x n` block with a smooth rotating and expanding velocity field of ~`v0`.
+fn block(n: usize, mat: &Material, v0: f64) -> Particles<2> {
     let mut p = Particles::<2>::new();
     let l = n as f64 * DX;
     for j in 0..n {
@@ -111,8 +153,8 @@ fn block(n: usize, mat: &Material) -> Particles<2> {
             let x = Vect::<2>::new((i as f64 + 0.5) * DX, (j as f64 + 0.5) * DX);
             let mut v = Vect::<2>::zeros();
             for k in 0..2 {
-                v[k] = 0.7 * V0 * (std::f64::consts::PI * x[(k + 1) % 2] / l).sin()
-                    + 0.6 * V0 * (x[k] / l - 0.5);
+                v[k] = 0.7 * v0 * (std::f64::consts::PI * x[(k + 1) % 2] / l).sin()
+                    + 0.6 * v0 * (x[k] / l - 0.5);
             }
             p.push(x, v, mat.rho0 * DX * DX, mat.rho0, ETA * DX, 0, 0);
         }
@@ -124,12 +166,21 @@ fn max_speed(p: &Particles<2>) -> f64 {
     p.v.iter().map(|v| v.norm()).fold(0.0, f64::max)
 }
 
-/// Outcome of one fixed-step run at one Courant number.
-fn stable_at(n: usize, steps: usize, c: Correction, s: SmoothingModel, cfl: f64) -> Result<(), String> {
-    let mat = material::paper_steel_elastic();
-    let p = block(n, &mat);
+/// Outcome of one fixed-step run at one Courant number: the largest plastic strain reached,
+/// or why it is unstable.
+fn stable_at(
+    case: CflCase,
+    n: usize,
+    steps: usize,
+    c: Correction,
+    s: SmoothingModel,
+    cfl: f64,
+) -> Result<f64, String> {
+    let mat = case.material();
+    let p = block(n, &mat, case.v0());
     let np = p.len();
     let v0 = max_speed(&p);
+    let mv0: f64 = p.v.iter().zip(&p.m).map(|(v, m)| m * v.norm()).sum();
     let mut solver = Solver::new(
         State::new(p, vec![None; np]),
         vec![mat],
@@ -137,10 +188,14 @@ fn stable_at(n: usize, steps: usize, c: Correction, s: SmoothingModel, cfl: f64)
         config(c, s, cfl),
     )
     .map_err(|e| e.to_string())?;
+    solver.discard_last_good();
+    let d0 = solver.diagnostics();
+    let mut eps_p: f64 = 0.0;
     for _ in 0..steps {
         solver.step().map_err(|e| e.to_string())?;
         let vm = max_speed(&solver.state.particles);
         let d = solver.diagnostics();
+        eps_p = eps_p.max(d.eps_p_max);
         if !vm.is_finite() || vm > GROWTH * v0 || !(d.kinetic + d.internal).is_finite() {
             return Err(format!(
                 "step {}: max |v| = {} m/s > {GROWTH} x initial {} m/s",
@@ -149,26 +204,45 @@ fn stable_at(n: usize, steps: usize, c: Correction, s: SmoothingModel, cfl: f64)
                 fmt_num(v0)
             ));
         }
+        let de = (d.total - d0.total).abs() / d0.kinetic;
+        let dp = (0..2)
+            .map(|k| (d.momentum[k] - d0.momentum[k]).abs())
+            .fold(0.0, f64::max)
+            / mv0;
+        if de > DRIFT || dp > DRIFT {
+            return Err(format!(
+                "step {}: energy budget drift {} or momentum drift {} > {DRIFT}",
+                solver.state.step,
+                fmt_num(de),
+                fmt_num(dp)
+            ));
+        }
     }
-    Ok(())
+    Ok(eps_p)
 }
 
 struct CflRow {
+    case: CflCase,
     correction: Correction,
     smoothing: SmoothingModel,
     max_stable: f64,
+    eps_p_at_max: f64,
     runs: usize,
     first_failure: String,
 }
 
 /// Deterministic bisection on `cfl` in [CFL_LO, CFL_HI] to CFL_TOL.
-fn bisect(n: usize, steps: usize, c: Correction, s: SmoothingModel) -> CflRow {
+fn bisect(case: CflCase, n: usize, steps: usize, c: Correction, s: SmoothingModel) -> CflRow {
     let mut runs = 0;
     let mut first_failure = String::new();
+    let mut eps_p_at = std::collections::BTreeMap::new();
     let mut test = |cfl: f64, runs: &mut usize| {
         *runs += 1;
-        match stable_at(n, steps, c, s, cfl) {
-            Ok(()) => true,
+        match stable_at(case, n, steps, c, s, cfl) {
+            Ok(e) => {
+                eps_p_at.insert(cfl.to_bits(), e);
+                true
+            }
             Err(e) => {
                 first_failure = format!("cfl {}: {e}", fmt_num(cfl));
                 false
@@ -192,9 +266,11 @@ fn bisect(n: usize, steps: usize, c: Correction, s: SmoothingModel) -> CflRow {
         lo
     };
     CflRow {
+        case,
         correction: c,
         smoothing: s,
         max_stable,
+        eps_p_at_max: eps_p_at.get(&max_stable.to_bits()).copied().unwrap_or(0.0),
         runs,
         first_failure,
     }
@@ -448,35 +524,52 @@ impl Check for Stability {
         let mut rep = CheckReport::new(self.name(), ctx.tier);
         let mut md = String::new();
 
-        // Part 1.
-        let mut cfl_rows = Vec::new();
-        for c in Correction::ALL {
-            for s in [SmoothingModel::ConstantScalar, SmoothingModel::Tensor] {
-                let r = bisect(plan.n, plan.steps, c, s);
-                rep.metric(
-                    format!("max_stable_cfl_{}_{}", variant_key(c), smoothing_key(s)),
-                    r.max_stable,
-                );
-                cfl_rows.push(r);
+        let t_start = Instant::now();
+        // Part 1: the Courant numbers, bisections run side by side.
+        let mut cfl_jobs = Vec::new();
+        for case in [CflCase::Elastic, CflCase::Plastic] {
+            for (c, s) in common::all_variants() {
+                cfl_jobs.push((case, c, s));
             }
+        }
+        let cfl_rows = common::run_parallel(
+            &cfl_jobs,
+            |_| 1.0,
+            |&(case, c, s)| bisect(case, plan.n, plan.steps, c, s),
+        );
+        for r in &cfl_rows {
+            rep.metric(
+                format!(
+                    "max_stable_cfl_{}_{}{}",
+                    variant_key(r.correction),
+                    smoothing_key(r.smoothing),
+                    r.case.suffix()
+                ),
+                r.max_stable,
+            );
         }
         let _ = writeln!(
             md,
-            "## Largest stable Courant number\n\nFree {n}x{n} 2D block, paper-steel-elastic, \
-             initial max |v| ~ {v} m/s, {steps} steps per run; stable = no guard tripped and \
-             max |v| <= {GROWTH} x initial. Bisection on cfl in [{CFL_LO}, {CFL_HI}] to \
-             {CFL_TOL}; 0 = unstable even at {CFL_LO}.\n",
+            "## Largest stable Courant number\n\nFree {n}x{n} 2D block, {steps} steps per run. \
+             Elastic: paper-steel-elastic, initial max |v| ~ {v} m/s. Elastic-plastic: \
+             paper-steel (Y = 1.2 GPa), initial max |v| ~ {vp} m/s (the largest plastic strain \
+             reached at the stable cfl is listed). Stable = no guard tripped, max |v| <= \
+             {GROWTH} x initial, energy-budget and momentum drift <= {DRIFT}. Bisection on cfl \
+             in [{CFL_LO}, {CFL_HI}] to {CFL_TOL}; 0 = unstable even at {CFL_LO}.\n",
             n = plan.n,
             v = fmt_num(V0),
+            vp = fmt_num(V0_PLASTIC),
             steps = plan.steps
         );
         let rows: Vec<Vec<String>> = cfl_rows
             .iter()
             .map(|r| {
                 vec![
+                    r.case.name().to_owned(),
                     r.correction.name().to_owned(),
                     smoothing_key(r.smoothing).to_owned(),
                     fmt_num(r.max_stable),
+                    fmt_num(r.eps_p_at_max),
                     r.runs.to_string(),
                     r.first_failure.clone(),
                 ]
@@ -484,9 +577,11 @@ impl Check for Stability {
             .collect();
         md.push_str(&md_table(
             &[
+                "case",
                 "correction",
                 "smoothing",
                 "max stable cfl",
+                "max eps_p at it",
                 "runs",
                 "last failure seen",
             ],
@@ -495,23 +590,86 @@ impl Check for Stability {
         let mut t = Table::new(
             "cfl",
             &[
+                "case",
                 "correction",
                 "smoothing",
                 "max_stable_cfl",
+                "eps_p_max_at_max_stable",
                 "runs",
                 "last_failure",
             ],
         );
         for r in &cfl_rows {
             t.push(vec![
+                r.case.name().into(),
                 r.correction.name().into(),
                 smoothing_key(r.smoothing).into(),
                 r.max_stable.into(),
+                r.eps_p_at_max.into(),
                 r.runs.into(),
                 r.first_failure.clone().into(),
             ]);
         }
         rep.table(t);
+
+        // The stiff and extreme cases.
+        md.push('\n');
+        let mut walls = vec![("Courant numbers", t_start.elapsed().as_secs_f64())];
+        type Part = fn(Tier, &mut CheckReport, &mut Vec<String>) -> String;
+        let mut findings = Vec::new();
+        {
+            let min_cfl = cfl_rows
+                .iter()
+                .map(|r| r.max_stable)
+                .fold(f64::INFINITY, f64::min);
+            let plastic_ok = cfl_rows
+                .iter()
+                .filter(|r| r.case == CflCase::Plastic)
+                .filter(|p| {
+                    cfl_rows.iter().any(|e| {
+                        e.case == CflCase::Elastic
+                            && e.correction == p.correction
+                            && e.smoothing == p.smoothing
+                            && p.max_stable >= e.max_stable
+                    })
+                })
+                .count();
+            let get = |case: CflCase, c: Correction| {
+                cfl_rows
+                    .iter()
+                    .find(|r| r.case == case && r.correction == c && r.smoothing == SmoothingModel::Tensor)
+                    .map_or(0.0, |r| r.max_stable)
+            };
+            findings.push(format!(
+                "**Courant number** (tensor smoothing; elastic / elastic-plastic): fpm {} / {}, \
+                 gradient-only {} / {}, none {} / {}; over all {} variant-cases the smallest \
+                 limit is {} ({} x the default 0.3); the elastic-plastic limit is {} the elastic \
+                 one in {} of 6 variants.",
+                fmt_num(get(CflCase::Elastic, Correction::Fpm)),
+                fmt_num(get(CflCase::Plastic, Correction::Fpm)),
+                fmt_num(get(CflCase::Elastic, Correction::GradientOnly)),
+                fmt_num(get(CflCase::Plastic, Correction::GradientOnly)),
+                fmt_num(get(CflCase::Elastic, Correction::None)),
+                fmt_num(get(CflCase::Plastic, Correction::None)),
+                cfl_rows.len(),
+                fmt_num(min_cfl),
+                fmt_num(min_cfl / 0.3),
+                "at or above",
+                plastic_ok,
+            ));
+        }
+        let parts: [(&str, Part); 5] = [
+            ("near-incompressible", incompressible::run),
+            ("stiff-soft contact", contact::run),
+            ("impact speeds", hypervelocity::run),
+            ("tension", tension::run),
+            ("shear", shear::run),
+        ];
+        for (name, part) in parts {
+            let t0 = Instant::now();
+            md.push_str(&part(ctx.tier, &mut rep, &mut findings));
+            walls.push((name, t0.elapsed().as_secs_f64()));
+        }
 
         // Part 2.
         let mut deg = Vec::new();
@@ -610,30 +768,63 @@ impl Check for Stability {
         }
         rep.table(t);
 
+        let wall_rows: Vec<Vec<String>> = walls
+            .iter()
+            .map(|(n, t)| vec![(*n).to_owned(), fmt_num(*t)])
+            .collect();
         let _ = writeln!(
             md,
-            "\n## Not done\n\n* No snapshot test of the metrics.\n* Stability is judged by \
-             max |v| growth only (plus the solver guards), not by a separate energy bound.\n\
-             * The bisection assumes stability is monotone in cfl (not verified).\n* The \
-             degenerate cases run in 2D only, without viscosity or contact."
+            "\n## Wall time per part\n\nEach part runs its jobs side by side, one thread \
+             each.\n\n{}",
+            md_table(&["part", "wall (s)"], &wall_rows)
         );
-        rep.md(md);
+        let _ = writeln!(
+            md,
+            "\n## Not done\n\n* The bisection assumes stability is monotone in cfl (not \
+             verified).\n* The degenerate cases run in 2D only, without viscosity or contact.\n\
+             * The impact-speed runs use the linear EOS of paper-steel: at km/s speeds they \
+             probe the numerics, not a steel's shock response (no Mie-Grueneisen runs here).\n\
+             * The rings run in separable contact only (continuum coupling would glue them), \
+             with an initial gap of one spacing; their rebound is not compared with the \
+             paper's figures.\n* The rings are built in the check (an annulus is not a scene \
+             primitive), so there is no case file for them.\n* The shear runs have no \
+             Lees-Edwards boundary: the flow is driven by prescribed rows, and plastic \
+             localisation near them is part of what is measured."
+        );
+        let mut top = String::from(
+            "## Findings\n\nWhat fails and what holds, from the tables below (a variant that does \
+             not survive a case is a finding of this map, not hidden):\n\n",
+        );
+        for f in &findings {
+            let _ = writeln!(top, "* {f}");
+        }
+        top.push('\n');
+        rep.md(top + &md);
 
         let pass = b.panicked == 0 && b.unnamed == 0 && deg_ok;
         let fpm_tensor = cfl_rows
             .iter()
             .find(|r| r.correction == Correction::Fpm && r.smoothing == SmoothingModel::Tensor)
             .map_or(0.0, |r| r.max_stable);
-        rep.verdict(
-            pass,
-            format!(
-                "{} bad inputs, {} panics; degenerate cases {}; max stable cfl fpm/tensor {}",
-                b.tried,
-                b.panicked,
-                if deg_ok { "all handled" } else { "NOT all handled" },
-                fmt_num(fpm_tensor)
-            ),
+        let metric = |k: &str| rep.metrics.get(k).copied().unwrap_or(-1.0);
+        let survived_word = |x: f64| if x == 1.0 { "survived" } else { "FAILED" };
+        let verdict = format!(
+            "{} bad inputs, {} panics; degenerate cases {}; max stable cfl fpm/tensor {} \
+                 (elastic-plastic {}); impact runs not surviving: {} of {} (6 km/s fpm/tensor: \
+                 blocks {}, disk {}); rings fpm/tensor fragments {} ({} with hourglass control)",
+            b.tried,
+            b.panicked,
+            if deg_ok { "all handled" } else { "NOT all handled" },
+            fmt_num(fpm_tensor),
+            fmt_num(metric("max_stable_cfl_fpm_tensor_plastic")),
+            metric("impact_runs_failed"),
+            metric("impact_runs"),
+            survived_word(metric("v6000_survived_fpm_tensor")),
+            survived_word(metric("disk_v6000_survived_fpm_tensor")),
+            metric("rings_fragments_fpm_tensor"),
+            metric("rings_fragments_fpm_tensor_hg"),
         );
+        rep.verdict(pass, verdict);
         Ok(rep)
     }
 }

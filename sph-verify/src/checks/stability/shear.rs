@@ -1,0 +1,250 @@
+//! Extreme kernel anisotropy under sustained shear: a `paper-steel` block, periodic along x,
+//! in simple shear `v_x = gamma_dot (y - y_c)`, kept going by two prescribed rows at the top
+//! and at the bottom that move with the same linear field, up to a total shear `gamma`. The
+//! tensor smoothing follows the deformation (`G = G0 F^-1`), so its aspect ratio grows like
+//! `gamma^2` (10.9 at gamma = 3, 17.9 at gamma = 4) and its shortest principal length shrinks,
+//! which shrinks the time step and the neighbour count across the short axis. Variants: tensor
+//! without limiter, tensor with the limiter (`max_aspect_ratio = LIMIT`), constant scalar as
+//! the reference; fpm and plain SPH. Measured: the largest aspect ratio reached, the limiter
+//! count (particle-steps in which it acted), the smallest time step against the first, and
+//! survival.
+
+use std::fmt::Write as _;
+
+use sph_core::material;
+use sph_core::operator::Correction;
+use sph_core::smoothing::AnisotropyLimiter;
+use sph_core::solver::{Solver, State};
+use sph_core::{Domain, Particles, SmoothingModel, Vect};
+
+use super::common::{self, corr_key, RunStats};
+use crate::check::{CheckReport, Table, Tier};
+use crate::report::{fmt_num, md_table};
+
+/// Lattice spacing (m).
+const DX: f64 = 1e-4;
+/// Velocity of the top and bottom rows relative to the centre (m/s).
+const V: f64 = 1000.0;
+/// Limiter bound on the aspect ratio.
+pub const LIMIT: f64 = 4.0;
+/// Prescribed rows at the top and at the bottom.
+const DRIVER_ROWS: usize = 2;
+
+struct Plan {
+    nx: usize,
+    ny: usize,
+    gamma: f64,
+}
+
+fn plan(tier: Tier) -> Plan {
+    match tier {
+        Tier::Quick => Plan {
+            nx: 24,
+            ny: 16,
+            gamma: 3.0,
+        },
+        Tier::Standard => Plan {
+            nx: 32,
+            ny: 20,
+            gamma: 4.0,
+        },
+        Tier::Full => Plan {
+            nx: 48,
+            ny: 32,
+            gamma: 4.0,
+        },
+    }
+}
+
+fn limited() -> SmoothingModel {
+    SmoothingModel::TensorLimited(AnisotropyLimiter {
+        max_aspect_ratio: Some(LIMIT),
+        ..Default::default()
+    })
+}
+
+fn variant_name(s: SmoothingModel) -> &'static str {
+    match s {
+        SmoothingModel::ConstantScalar => "scalar",
+        SmoothingModel::Tensor => "unlimited",
+        SmoothingModel::TensorLimited(_) => "limited",
+        SmoothingModel::DensityScaled { .. } => "density_scaled",
+    }
+}
+
+fn run_one(plan: &Plan, c: Correction, s: SmoothingModel) -> RunStats {
+    let mat = material::paper_steel();
+    let h = plan.ny as f64 * DX;
+    let yc = 0.5 * h;
+    let gamma_dot = 2.0 * V / h;
+    let mut p = Particles::<2>::new();
+    common::push_block(&mut p, plan.nx, plan.ny, DX, [0.0, 0.0], &mat, 0, 0, |x| {
+        Vect::<2>::new(gamma_dot * (x[1] - yc), 0.0)
+    });
+    let band = DRIVER_ROWS as f64 * DX;
+    let prescribed: Vec<Option<Vect<2>>> =
+        p.x.iter()
+            .zip(&p.v)
+            .map(|(x, v)| (x[1] < band || x[1] > h - band).then_some(*v))
+            .collect();
+    let mut domain = Domain::<2>::open();
+    domain.periodic[0] = Some((0.0, plan.nx as f64 * DX));
+    let cfg = common::config(c, s, 0.3);
+    let mut solver = match Solver::new(State::new(p, prescribed), vec![mat], domain, cfg) {
+        Ok(s) => s,
+        Err(e) => {
+            return RunStats {
+                error: Some(format!("setup: {e}")),
+                ..Default::default()
+            }
+        }
+    };
+    solver.discard_last_good();
+    let t_end = plan.gamma / gamma_dot;
+    common::drive(&mut solver, t_end, 500_000, |_| None, |_| {})
+}
+
+/// Run the shear part; returns its Markdown section.
+pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> String {
+    let plan = plan(tier);
+    let jobs = vec![
+        (Correction::Fpm, SmoothingModel::ConstantScalar),
+        (Correction::Fpm, SmoothingModel::Tensor),
+        (Correction::Fpm, limited()),
+        (Correction::None, SmoothingModel::Tensor),
+        (Correction::None, limited()),
+    ];
+    let outs = common::run_parallel(&jobs, |_| 1.0, |&(c, s)| run_one(&plan, c, s));
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "\n## Extreme kernel anisotropy under sustained shear\n\npaper-steel block {}x{} \
+         (dx = {} mm), periodic in x, simple shear v_x = gamma_dot (y - y_c) with gamma_dot = \
+         2 x {V} m/s / H, {DRIVER_ROWS} prescribed rows top and bottom, to gamma = {}; cfl \
+         0.3. Limiter: max aspect ratio {LIMIT}. Limiter count: particle-steps in which it \
+         acted.\n",
+        plan.nx,
+        plan.ny,
+        DX * 1e3,
+        plan.gamma
+    );
+    let mut t = Table::new(
+        "shear",
+        &[
+            "correction",
+            "smoothing",
+            "survived",
+            "steps",
+            "t_reached",
+            "gamma_reached",
+            "aspect_max",
+            "limiter_count",
+            "dt_first",
+            "dt_min",
+            "energy_budget_err",
+            "outcome",
+        ],
+    );
+    let gamma_dot = 2.0 * V / (plan.ny as f64 * DX);
+    let mut rows = Vec::new();
+    for (&(c, s), st) in jobs.iter().zip(&outs) {
+        let vn = variant_name(s);
+        let suffix = if c == Correction::Fpm {
+            String::new()
+        } else {
+            format!("_{}", corr_key(c))
+        };
+        if s != SmoothingModel::ConstantScalar {
+            rep.metric(format!("shear_aspect_max_{vn}{suffix}"), st.aspect_max);
+            rep.metric(
+                format!("shear_survived_{vn}{suffix}"),
+                common::flag(st.survived()),
+            );
+        }
+        if matches!(s, SmoothingModel::TensorLimited(_)) {
+            rep.metric(format!("shear_limiter_count{suffix}"), st.limited as f64);
+        }
+        t.push(vec![
+            c.name().into(),
+            vn.into(),
+            (if st.survived() { "yes" } else { "no" }).into(),
+            st.steps.into(),
+            st.t.into(),
+            (st.t * gamma_dot).into(),
+            st.aspect_max.into(),
+            st.limited.into(),
+            st.dt_first.into(),
+            st.dt_min.into(),
+            st.if_survived(st.energy_err),
+            st.outcome().into(),
+        ]);
+        rows.push(vec![
+            c.name().to_owned(),
+            vn.to_owned(),
+            st.survived_text().to_owned(),
+            st.steps.to_string(),
+            fmt_num(st.t * gamma_dot),
+            fmt_num(st.aspect_max),
+            st.limited.to_string(),
+            fmt_num(if st.dt_first > 0.0 {
+                st.dt_min / st.dt_first
+            } else {
+                0.0
+            }),
+            st.md_if_survived(st.energy_err),
+            st.outcome(),
+        ]);
+    }
+    rep.table(t);
+    let text: Vec<String> = jobs
+        .iter()
+        .zip(&outs)
+        .filter(|(j, _)| j.1 != SmoothingModel::ConstantScalar)
+        .map(|(&(c, s), st)| {
+            format!(
+                "{} / {}: aspect {}, {}{}",
+                c.name(),
+                variant_name(s),
+                fmt_num(st.aspect_max),
+                if st.survived() { "survived" } else { "stopped" },
+                if st.survived() {
+                    format!(
+                        ", dt_min / dt_first {}",
+                        fmt_num(st.dt_min / st.dt_first.max(f64::MIN_POSITIVE))
+                    )
+                } else {
+                    format!(" ({})", st.outcome())
+                }
+            )
+        })
+        .collect();
+    let homogeneous = {
+        // Aspect ratio of G0 F^-1 for simple shear F = [[1, gamma], [0, 1]]:
+        // lambda^2 = 1 + gamma^2/2 +- gamma sqrt(1 + gamma^2/4), aspect = lambda_1 / lambda_2.
+        let g = plan.gamma;
+        let l1 = 1.0 + 0.5 * g * g + g * (1.0 + 0.25 * g * g).sqrt();
+        l1.sqrt() / (1.0 / l1).sqrt()
+    };
+    findings.push(format!(
+        "**Sustained shear to gamma = {}** (homogeneous simple shear would give aspect {}): {}.",
+        plan.gamma,
+        fmt_num(homogeneous),
+        text.join("; ")
+    ));
+    md.push_str(&md_table(
+        &[
+            "correction",
+            "smoothing",
+            "survived",
+            "steps",
+            "gamma reached",
+            "max aspect",
+            "limiter count",
+            "dt_min / dt_first",
+            "energy err",
+            "outcome",
+        ],
+        &rows,
+    ));
+    md
+}
