@@ -158,6 +158,37 @@ pub fn block<const D: usize>(m: &nalgebra::Matrix3<f64>) -> Mat<D> {
     Mat::<D>::from_fn(|r, c| m[(r, c)])
 }
 
+/// Eigenvalues of a symmetric positive semi-definite `m`, ascending, in closed form (Smith's
+/// trigonometric solution in 3D), clamped at 0; entries `D..3` are 0.
+#[inline]
+pub fn sym_eigenvalues<const D: usize>(m: &Mat<D>) -> [f64; 3] {
+    match D {
+        1 => [m[(0, 0)], 0.0, 0.0],
+        2 => {
+            let (a, b, c) = (m[(0, 0)], m[(0, 1)], m[(1, 1)]);
+            let mean = 0.5 * (a + c);
+            let r = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+            [(mean - r).max(0.0), mean + r, 0.0]
+        }
+        _ => {
+            let p1 = m[(0, 1)].powi(2) + m[(0, 2)].powi(2) + m[(1, 2)].powi(2);
+            let q = (m[(0, 0)] + m[(1, 1)] + m[(2, 2)]) / 3.0;
+            let p2 = (m[(0, 0)] - q).powi(2) + (m[(1, 1)] - q).powi(2) + (m[(2, 2)] - q).powi(2) + 2.0 * p1;
+            let p = (p2 / 6.0).sqrt();
+            if p <= 1e-14 * q.abs() {
+                return [q, q, q];
+            }
+            let b = (m - Mat::<D>::identity() * q) / p;
+            let r = (det(&b) / 2.0).clamp(-1.0, 1.0);
+            let phi = r.acos() / 3.0;
+            let e1 = q + 2.0 * p * phi.cos();
+            let e3 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
+            let e2 = 3.0 * q - e1 - e3;
+            [e3.max(0.0), e2.max(0.0), e1]
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -37,6 +37,8 @@ pub struct NeighbourList {
     pub t_pair: Vec<u32>,
     /// The owner `i` of each transposed entry.
     pub t_owner: Vec<u32>,
+    /// Scratch of the transpose (per-band counts).
+    t_fill: Vec<Vec<u32>>,
 }
 
 impl NeighbourList {
@@ -88,17 +90,28 @@ impl NeighbourList {
         radius: &[f64],
         domain: &Domain<D>,
     ) {
+        self.rebuild_gather(x, metric, radius, domain);
+        self.build_transpose();
+    }
+
+    /// The gather lists only (`offsets`, `j`); the transposed lists are left empty.
+    fn rebuild_gather<const D: usize>(
+        &mut self,
+        x: &[Vect<D>],
+        metric: &[Mat<D>],
+        radius: &[f64],
+        domain: &Domain<D>,
+    ) {
         let n = x.len();
         assert_eq!(metric.len(), n);
         assert_eq!(radius.len(), n);
-        self.offsets.clear();
+        self.t_offsets.clear();
+        self.t_pair.clear();
+        self.t_owner.clear();
         if n == 0 {
+            self.offsets.clear();
             self.j.clear();
             self.offsets.push(0);
-            self.t_offsets.clear();
-            self.t_offsets.push(0);
-            self.t_pair.clear();
-            self.t_owner.clear();
             return;
         }
         let grid = CellGrid::new(x, radius, domain);
@@ -106,10 +119,18 @@ impl NeighbourList {
             .into_par_iter()
             .map(|c| grid.query_chunk_dispatch(c * CHUNK, ((c + 1) * CHUNK).min(n), x, metric, domain))
             .collect();
+        self.assemble(&chunks);
+    }
+
+    /// Gather lists from per-chunk `(counts, neighbours)` (chunks of `CHUNK` particles in
+    /// order).
+    fn assemble(&mut self, chunks: &[(Vec<u32>, Vec<u32>)]) {
+        let n: usize = chunks.iter().map(|c| c.0.len()).sum();
+        self.offsets.clear();
         self.offsets.reserve(n + 1);
         self.offsets.push(0);
         let mut total = 0;
-        for (counts, _) in &chunks {
+        for (counts, _) in chunks {
             for &c in counts {
                 total += c as usize;
                 self.offsets.push(total);
@@ -120,7 +141,7 @@ impl NeighbourList {
         resize_for_overwrite(&mut self.j, total);
         let mut rest: &mut [u32] = &mut self.j;
         let mut parts = Vec::with_capacity(chunks.len());
-        for (_, js) in &chunks {
+        for (_, js) in chunks {
             let (head, tail) = std::mem::take(&mut rest).split_at_mut(js.len());
             parts.push((head, js));
             rest = tail;
@@ -128,7 +149,6 @@ impl NeighbourList {
         parts
             .into_par_iter()
             .for_each(|(dst, src)| dst.copy_from_slice(src));
-        self.build_transpose();
     }
 
     /// Rebuild the transposed lists from `offsets` and `j` (after editing the gather lists,
@@ -158,18 +178,19 @@ impl NeighbourList {
         let band = |b: usize| (b * n / bands, (b + 1) * n / bands);
         let offsets = &self.offsets;
         let js = &self.j;
-        // Per-band counts of each neighbour index.
-        let mut fill: Vec<Vec<u32>> = (0..bands)
-            .into_par_iter()
-            .map(|b| {
-                let (lo, hi) = band(b);
-                let mut h = vec![0u32; n];
-                for &j in &js[offsets[lo]..offsets[hi]] {
-                    h[j as usize] += 1;
-                }
-                h
-            })
-            .collect();
+        // Per-band counts of each neighbour index (buffers kept between builds: fresh ones
+        // would fault in their pages every time).
+        let mut fill = std::mem::take(&mut self.t_fill);
+        fill.resize_with(bands, Vec::new);
+        fill.truncate(bands);
+        fill.par_iter_mut().enumerate().for_each(|(b, h)| {
+            let (lo, hi) = band(b);
+            h.clear();
+            h.resize(n, 0);
+            for &j in &js[offsets[lo]..offsets[hi]] {
+                h[j as usize] += 1;
+            }
+        });
         // Exclusive prefix over (neighbour, band): segment starts, and each band's first slot.
         let mut acc = 0u32;
         for j in 0..n {
@@ -200,6 +221,7 @@ impl NeighbourList {
                 }
             }
         });
+        self.t_fill = fill;
     }
 
     /// The reference gather lists by brute force, O(N^2): for tests and checks only.
@@ -217,6 +239,309 @@ impl NeighbourList {
             })
             .collect()
     }
+}
+
+/// Candidate lists kept over several steps (a Verlet "skin"), so that the cell search does
+/// not run every step.
+///
+/// A search with every support enlarged by `1 + skin` (`|G_i r| < 2 (1 + skin)`) gives each
+/// particle a candidate list; at later steps the gather lists are the candidates filtered
+/// with the current positions and metrics by the same predicate as `brute_force`, in the
+/// same (increasing) order, so they are exactly the lists a fresh search would give. The
+/// candidates stay valid while, for every particle `i`,
+///
+/// `2 sqrt(Lambda_i) + sigma_max(G0_i) (|d_i - c| + max_k |d_k - c|) < 2 (1 + skin)`,
+///
+/// with `Lambda_i >= lambda_max(M_i^{-1} M0_i)` (a Gershgorin bound; `M = G^T G` now, `M0`
+/// at the search), `d` the displacements since the search and `c` the centre of their
+/// bounding box: then `|G_i r| < 2` implies `|G0_i r0| <= sqrt(Lambda_i) |G_i r| +
+/// sigma_max(G0_i) |r - r0| < 2 (1 + skin)`, so every current neighbour is a candidate.
+/// When the bound fails (or after the particles are reordered) the search runs again.
+#[derive(Clone, Debug, Default)]
+pub struct VerletLists<const D: usize> {
+    /// Relative enlargement of the supports for the candidate search (0: search every
+    /// update).
+    pub skin: f64,
+    cand: NeighbourList,
+    x0: Vec<Vect<D>>,
+    metric0: Vec<Mat<D>>,
+    /// `sigma_max(G0_i) = sqrt(lambda_max(M0_i))` at the search.
+    smax0: Vec<f64>,
+    scaled_metric: Vec<Mat<D>>,
+    scaled_radius: Vec<f64>,
+    /// Filter output (see `filter`) and the offsets it gives.
+    buf: Vec<u32>,
+    cnt: Vec<u32>,
+    offsets: Vec<usize>,
+    valid: bool,
+    /// Candidate searches run.
+    pub searches: u64,
+    /// Updates served from stored candidates.
+    pub reuses: u64,
+    /// Updates whose filtered lists equalled the previous ones (transpose kept).
+    pub unchanged: u64,
+}
+
+/// Safety factor on the validity bound (round-off in the scaled metric and in `q^2`).
+const SKIN_SAFETY: f64 = 1.0 - 1e-9;
+
+impl<const D: usize> VerletLists<D> {
+    /// Lists with the given skin (`skin >= 0`).
+    pub fn new(skin: f64) -> Self {
+        Self {
+            skin: skin.max(0.0),
+            ..Default::default()
+        }
+    }
+
+    /// Forget the candidates (call after reordering the particles).
+    pub fn invalidate(&mut self) {
+        self.valid = false;
+    }
+
+    /// Gather lists at positions `x`, metrics `metric` and search radii `radius` into `out`
+    /// (the transpose too if `transpose`), from the stored candidates if they are still
+    /// valid, else after a new candidate search. Returns true if a search ran.
+    pub fn update(
+        &mut self,
+        x: &[Vect<D>],
+        metric: &[Mat<D>],
+        radius: &[f64],
+        domain: &Domain<D>,
+        out: &mut NeighbourList,
+        transpose: bool,
+    ) -> bool {
+        if self.skin <= 0.0 {
+            if transpose {
+                out.rebuild(x, metric, radius, domain);
+            } else {
+                out.rebuild_gather(x, metric, radius, domain);
+            }
+            self.searches += 1;
+            return true;
+        }
+        let searched = !self.covers(x, metric, radius, domain);
+        if searched {
+            self.search(x, metric, radius, domain);
+        } else {
+            self.reuses += 1;
+        }
+        let n = x.len();
+        if domain.is_open() {
+            self.filter(x, metric, |a, b| b - a);
+        } else {
+            self.filter(x, metric, |a, b| domain.delta(a, b));
+        }
+        // New offsets from the per-particle counts.
+        let cand = &self.cand;
+        self.offsets.clear();
+        self.offsets.push(0);
+        let mut acc = 0usize;
+        for &c in &self.cnt {
+            acc += c as usize;
+            self.offsets.push(acc);
+        }
+        let same_offsets = !searched && out.offsets == self.offsets;
+        let chunks = n.div_ceil(CHUNK);
+        let (buf, offs) = (&self.buf, &self.offsets);
+        // Chunk `c`'s pairs sit at `cand.offsets[lo]..` in `buf` and go to `offs[lo]..offs[hi]`.
+        let region = |c: usize| {
+            let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+            let len = offs[hi] - offs[lo];
+            (offs[lo], &buf[cand.offsets[lo]..cand.offsets[lo] + len])
+        };
+        if same_offsets
+            && (!transpose || out.t_pair.len() == out.pairs())
+            && (0..chunks).into_par_iter().all(|c| {
+                let (start, src) = region(c);
+                out.j[start..start + src.len()] == *src
+            })
+        {
+            self.unchanged += 1;
+            return searched;
+        }
+        let total = offs[n];
+        assert!(total <= u32::MAX as usize, "more than 2^32 neighbour pairs");
+        out.offsets.clone_from(offs);
+        resize_for_overwrite(&mut out.j, total);
+        let mut rest: &mut [u32] = &mut out.j;
+        let mut parts = Vec::with_capacity(chunks);
+        for c in 0..chunks {
+            let (_, src) = region(c);
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(src.len());
+            parts.push((head, src));
+            rest = tail;
+        }
+        parts
+            .into_par_iter()
+            .for_each(|(dst, src)| dst.copy_from_slice(src));
+        if transpose {
+            out.build_transpose();
+        } else {
+            out.t_offsets.clear();
+            out.t_pair.clear();
+            out.t_owner.clear();
+        }
+        searched
+    }
+
+    /// Filter the candidates with the current positions and metrics into `buf` and `cnt`:
+    /// the neighbours of chunk `c`'s particles, in order, fill `buf` from `cand.offsets[lo]`
+    /// on (`lo` the chunk's first particle; each write lands at or before the candidate
+    /// being read, so chunks stay disjoint), `cnt[i]` of them for particle `i`. `delta(x_i,
+    /// x_j)` is the separation, as `Domain::delta` computes it.
+    fn filter(
+        &mut self,
+        x: &[Vect<D>],
+        metric: &[Mat<D>],
+        delta: impl Fn(&Vect<D>, &Vect<D>) -> Vect<D> + Sync,
+    ) {
+        let n = x.len();
+        let cand = &self.cand;
+        self.cnt.resize(n, 0);
+        resize_for_overwrite(&mut self.buf, cand.pairs());
+        // Split `buf` at chunk boundaries (disjoint slices, one per chunk).
+        let mut rest: &mut [u32] = &mut self.buf;
+        let mut parts = Vec::with_capacity(n.div_ceil(CHUNK));
+        for (c, cnt) in self.cnt.chunks_mut(CHUNK).enumerate() {
+            let (lo, hi) = (c * CHUNK, (c * CHUNK + cnt.len()));
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(cand.offsets[hi] - cand.offsets[lo]);
+            parts.push((lo, cnt, head));
+            rest = tail;
+        }
+        parts.into_par_iter().for_each(|(lo, cnt, dst)| {
+            let mut k = 0;
+            for (ii, c) in cnt.iter_mut().enumerate() {
+                let i = lo + ii;
+                let (xi, mi) = (&x[i], &metric[i]);
+                let start = k;
+                for &j in cand.of(i) {
+                    // Branch-free compaction: always write, advance only on a hit.
+                    dst[k] = j;
+                    k += in_support(&delta(xi, &x[j as usize]), mi) as usize;
+                }
+                *c = (k - start) as u32;
+            }
+        });
+    }
+
+    /// A candidate search with the supports enlarged by `1 + skin`.
+    fn search(&mut self, x: &[Vect<D>], metric: &[Mat<D>], radius: &[f64], domain: &Domain<D>) {
+        let f = 1.0 + self.skin;
+        self.scaled_metric.clear();
+        self.scaled_metric.extend(metric.iter().map(|m| m / (f * f)));
+        self.scaled_radius.clear();
+        self.scaled_radius.extend(radius.iter().map(|r| r * f));
+        self.cand
+            .rebuild_gather(x, &self.scaled_metric, &self.scaled_radius, domain);
+        self.x0.clear();
+        self.x0.extend_from_slice(x);
+        self.metric0.clear();
+        self.metric0.extend_from_slice(metric);
+        self.smax0.clear();
+        self.smax0.par_extend(
+            metric
+                .par_iter()
+                .map(|m| crate::linalg::sym_eigenvalues(m)[D - 1].sqrt()),
+        );
+        self.valid = true;
+        self.searches += 1;
+    }
+
+    /// The validity bound of the stored candidates (see the type's documentation).
+    fn covers(&self, x: &[Vect<D>], metric: &[Mat<D>], radius: &[f64], domain: &Domain<D>) -> bool {
+        let n = x.len();
+        if !self.valid || self.x0.len() != n || n == 0 {
+            return false;
+        }
+        let disp = |i: usize| domain.delta(&self.x0[i], &x[i]);
+        let inf = Vect::<D>::repeat(f64::INFINITY);
+        let (lo, hi) = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let d = disp(i);
+                (d, d)
+            })
+            .reduce(|| (inf, -inf), |a, b| (a.0.inf(&b.0), a.1.sup(&b.1)));
+        if !lo.iter().chain(hi.iter()).all(|v| v.is_finite()) {
+            return false;
+        }
+        let c = (lo + hi) * 0.5;
+        let dmax = (0..n)
+            .into_par_iter()
+            .map(|i| (disp(i) - c).norm())
+            .reduce(|| 0.0, f64::max);
+        let rmax = radius.par_iter().copied().reduce(|| 0.0, f64::max);
+        for (lo, hi) in domain.periodic.iter().flatten() {
+            // Keeps the nearest images of the current and stored separations consistent.
+            if (rmax + 2.0 * dmax).partial_cmp(&(0.5 * (hi - lo))) != Some(std::cmp::Ordering::Less) {
+                return false;
+            }
+        }
+        let limit = 2.0 * (1.0 + self.skin) * SKIN_SAFETY;
+        (0..n).into_par_iter().all(|i| {
+            let Some(lam) = lambda_max_bound(&self.metric0[i], &metric[i]) else {
+                return false;
+            };
+            let delta = (disp(i) - c).norm() + dmax;
+            2.0 * lam.sqrt() + self.smax0[i] * delta < limit
+        })
+    }
+}
+
+/// Upper bound (Gershgorin) of the largest eigenvalue of `M^{-1} M0`, from the symmetric
+/// `C = L^{-1} M0 L^{-T}` with the Cholesky factor `M = L L^T`; `None` if `M` is not
+/// positive definite or the bound is not finite.
+fn lambda_max_bound<const D: usize>(m0: &Mat<D>, m: &Mat<D>) -> Option<f64> {
+    let mut l = [[0.0; D]; D];
+    for i in 0..D {
+        for j in 0..=i {
+            let mut s = m[(i, j)];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                if s.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+                    return None;
+                }
+                l[i][i] = s.sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    // Y = L^{-1} M0, then C = L^{-1} Y^T (= Y L^{-T}, since C is symmetric).
+    let mut y = [[0.0; D]; D];
+    for c in 0..D {
+        for i in 0..D {
+            let mut s = m0[(i, c)];
+            for k in 0..i {
+                s -= l[i][k] * y[k][c];
+            }
+            y[i][c] = s / l[i][i];
+        }
+    }
+    let mut cm = [[0.0; D]; D];
+    for c in 0..D {
+        for i in 0..D {
+            let mut s = y[c][i];
+            for k in 0..i {
+                s -= l[i][k] * cm[k][c];
+            }
+            cm[i][c] = s / l[i][i];
+        }
+    }
+    let mut b = 0.0f64;
+    for i in 0..D {
+        let mut r = cm[i][i];
+        for j in 0..D {
+            if j != i {
+                r += cm[i][j].abs();
+            }
+        }
+        b = b.max(r);
+    }
+    b.is_finite().then_some(b)
 }
 
 /// Resize `v` to `len` where every element is about to be overwritten: a fresh zeroed
@@ -905,6 +1230,84 @@ mod tests {
         // Slightly larger h admits the four axis neighbours.
         let g2 = vec![Mat::<2>::identity() / 0.5000001; x.len()];
         check_against_brute_force(&x, &g2, &Domain::open());
+    }
+
+    /// Random motion and metric changes, step by step: the lists served by `VerletLists`
+    /// are those of a fresh search (and of brute force) every time, candidates are reused
+    /// and the validity bound does trigger new searches.
+    fn verlet_run<const D: usize>(seed: u64, n: usize, aniso: bool, domain: &Domain<D>) -> (u64, u64) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (mut x, mut g) = random_set::<D>(&mut rng, n, aniso);
+        let k = CubicSpline;
+        let mut vl = VerletLists::<D>::new(0.15);
+        let mut out = NeighbourList::default();
+        // A smooth velocity field (shear plus rotation plus a few random kicks) and a slowly
+        // stretching metric.
+        let vel: Vec<Vect<D>> = x
+            .iter()
+            .map(|p| Vect::<D>::from_fn(|a, _| 0.001 * p[(a + 1) % D] + rng.random_range(-0.001..0.001)))
+            .collect();
+        for step in 0..40 {
+            let metric: Vec<Mat<D>> = g.iter().map(|g| TensorKernel::new(&k, g).metric).collect();
+            let radius: Vec<f64> = g.iter().map(search_radius).collect();
+            vl.update(&x, &metric, &radius, domain, &mut out, true);
+            let fresh = NeighbourList::build(&x, &metric, &radius, domain);
+            assert_eq!(out.offsets, fresh.offsets, "D={D} step {step}");
+            assert_eq!(out.j, fresh.j, "D={D} step {step}");
+            assert_eq!(out.t_pair, fresh.t_pair, "D={D} step {step}");
+            assert_eq!(out.t_owner, fresh.t_owner, "D={D} step {step}");
+            if step % 10 == 0 {
+                let bf = NeighbourList::brute_force(&x, &metric, domain);
+                for i in 0..n {
+                    assert_eq!(out.of(i), &bf[i][..], "D={D} step {step} particle {i}");
+                }
+            }
+            for (p, v) in x.iter_mut().zip(&vel) {
+                *p += v;
+                domain.wrap(p);
+            }
+            let stretch = Mat::<D>::identity() + Mat::<D>::from_fn(|a, b| if a == b { 0.002 } else { 0.0 });
+            for gi in g.iter_mut() {
+                *gi *= stretch;
+            }
+        }
+        (vl.searches, vl.reuses)
+    }
+
+    #[test]
+    fn verlet_lists_equal_a_fresh_search_under_motion() {
+        let (s2, r2) = verlet_run::<2>(21, 700, true, &Domain::open());
+        let (s3, r3) = verlet_run::<3>(22, 900, true, &Domain::open());
+        let per = Domain {
+            periodic: [Some((0.0, 10.0)), None, Some((0.0, 10.0))],
+        };
+        let (sp, rp) = verlet_run::<3>(23, 900, false, &per);
+        for (s, r) in [(s2, r2), (s3, r3), (sp, rp)] {
+            assert!(r > 20, "candidates reused ({s} searches, {r} reuses)");
+            assert!(
+                s > 1,
+                "the validity bound triggers new searches ({s} searches, {r} reuses)"
+            );
+        }
+    }
+
+    #[test]
+    fn lambda_max_bound_is_an_upper_bound_and_tight_near_identity() {
+        let mut rng = ChaCha8Rng::seed_from_u64(24);
+        for _ in 0..200 {
+            let a = Mat::<3>::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let m = a * a.transpose() + Mat::<3>::identity() * 0.1;
+            let b = Mat::<3>::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let m0 = b * b.transpose() + Mat::<3>::identity() * 0.1;
+            let li = m.cholesky().unwrap().l().try_inverse().unwrap();
+            let exact = crate::linalg::sym_eigen(&(li * m0 * li.transpose())).0.max();
+            let bound = lambda_max_bound(&m0, &m).unwrap();
+            assert!(bound >= exact * (1.0 - 1e-10), "{bound} < {exact}");
+        }
+        let m = Mat::<3>::new(2.0, 0.3, 0.1, 0.3, 1.0, 0.2, 0.1, 0.2, 1.5);
+        let bound = lambda_max_bound(&(m * 1.01), &m).unwrap();
+        assert!((bound - 1.01).abs() < 1e-12, "{bound}");
+        assert!(lambda_max_bound(&m, &(-m)).is_none());
     }
 
     #[test]

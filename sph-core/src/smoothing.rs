@@ -93,33 +93,7 @@ pub fn evolve_tensor<const D: usize>(g: &Mat<D>, l: &Mat<D>, dt: f64) -> Mat<D> 
 /// step and search radius; `linalg::sym_eigen` gives vectors too).
 #[inline]
 pub fn metric_eigenvalues<const D: usize>(g: &Mat<D>) -> [f64; 3] {
-    let m = g.transpose() * g;
-    match D {
-        1 => [m[(0, 0)], 0.0, 0.0],
-        2 => {
-            let (a, b, c) = (m[(0, 0)], m[(0, 1)], m[(1, 1)]);
-            let mean = 0.5 * (a + c);
-            let r = (0.25 * (a - c) * (a - c) + b * b).sqrt();
-            [(mean - r).max(0.0), mean + r, 0.0]
-        }
-        _ => {
-            // Smith's trigonometric solution for a symmetric 3x3 matrix.
-            let p1 = m[(0, 1)].powi(2) + m[(0, 2)].powi(2) + m[(1, 2)].powi(2);
-            let q = (m[(0, 0)] + m[(1, 1)] + m[(2, 2)]) / 3.0;
-            let p2 = (m[(0, 0)] - q).powi(2) + (m[(1, 1)] - q).powi(2) + (m[(2, 2)] - q).powi(2) + 2.0 * p1;
-            let p = (p2 / 6.0).sqrt();
-            if p <= 1e-14 * q.abs() {
-                return [q, q, q];
-            }
-            let b = (Mat::<D>::from_fn(|r, c| m[(r, c)]) - Mat::<D>::identity() * q) / p;
-            let r = (linalg::det(&b) / 2.0).clamp(-1.0, 1.0);
-            let phi = r.acos() / 3.0;
-            let e1 = q + 2.0 * p * phi.cos();
-            let e3 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
-            let e2 = 3.0 * q - e1 - e3;
-            [e3.max(0.0), e2.max(0.0), e1]
-        }
-    }
+    linalg::sym_eigenvalues(&(g.transpose() * g))
 }
 
 /// Principal smoothing lengths of `G` (the singular values of `h = G^{-T}`), ascending.

@@ -30,7 +30,7 @@ use crate::hourglass::HourglassControl;
 use crate::kernel::{CubicSpline, TensorKernel};
 use crate::linalg::{self, Mat, Vect};
 use crate::material::{Material, PlasticState, Strength};
-use crate::neighbours::NeighbourList;
+use crate::neighbours::{NeighbourList, VerletLists};
 use crate::operator::{CorrectedOperator, OperatorConfig};
 use crate::particles::Particles;
 use crate::smoothing::{self, SmoothingModel};
@@ -97,6 +97,12 @@ pub struct SolverConfig {
     pub contact_penalty: f64,
     /// Hourglass control coefficient `alpha` (see `hourglass`); `None`: off.
     pub hourglass: Option<f64>,
+    /// Neighbour-search skin (`neighbours::VerletLists`): candidates are searched with the
+    /// supports enlarged by `1 + neighbour_skin` and filtered every step until a bound on
+    /// the motion and the change of the smoothing tensors says they may miss a neighbour.
+    /// The gather lists are exactly those of a search every step, so results do not depend
+    /// on it; it only trades search work against filtering work. 0: search every step.
+    pub neighbour_skin: f64,
 }
 
 impl Default for SolverConfig {
@@ -113,6 +119,7 @@ impl Default for SolverConfig {
             dt_floor_fraction: 1e-4,
             contact_penalty: 1.0,
             hourglass: None,
+            neighbour_skin: 0.15,
         }
     }
 }
@@ -208,6 +215,9 @@ pub struct Solver<const D: usize> {
     kernels: Vec<TensorKernel<D>>,
     metric: Vec<Mat<D>>,
     radius: Vec<f64>,
+    /// `h_min` of each particle's smoothing tensor as of the last operator rebuild (the
+    /// tensors change only in the drift, just before it).
+    hmin: Vec<f64>,
     /// Pressure (EOS) of the last force evaluation.
     pub pressure: Vec<f64>,
     /// Viscous pressure of the last force evaluation.
@@ -236,6 +246,8 @@ pub struct Solver<const D: usize> {
     pub walls: Vec<Wall<D>>,
     /// Unfiltered gather lists (separable contact only).
     full_nl: NeighbourList,
+    /// Candidate lists reused over steps (see `SolverConfig::neighbour_skin`).
+    pub verlet: VerletLists<D>,
     contact_pairs: Vec<(u32, u32)>,
     spacing: Vec<f64>,
     stiffness: Vec<f64>,
@@ -292,6 +304,7 @@ impl<const D: usize> Solver<D> {
         };
         let perm = crate::sfc::morton_order(&state.particles.x);
         state.permute(&perm);
+        let skin = config.neighbour_skin;
         let mut solver = Self {
             state,
             op: CorrectedOperator {
@@ -305,6 +318,7 @@ impl<const D: usize> Solver<D> {
             kernels: vec![],
             metric: vec![],
             radius: vec![],
+            hmin: vec![],
             pressure: vec![0.0; n],
             q: vec![0.0; n],
             sv: vec![Mat::<D>::zeros(); n],
@@ -322,6 +336,7 @@ impl<const D: usize> Solver<D> {
             keep_last_good: true,
             walls: Vec::new(),
             full_nl: NeighbourList::default(),
+            verlet: VerletLists::new(skin),
             contact_pairs: Vec::new(),
             spacing: Vec::new(),
             stiffness: Vec::new(),
@@ -420,22 +435,35 @@ impl<const D: usize> Solver<D> {
             .resize(n, TensorKernel::new(&k, &Mat::<D>::identity()));
         self.metric.resize(n, Mat::<D>::zeros());
         self.radius.resize(n, 0.0);
+        self.hmin.resize(n, 0.0);
         self.vol.resize(n, 0.0);
         self.kernels
             .par_iter_mut()
             .zip(self.metric.par_iter_mut())
             .zip(self.radius.par_iter_mut())
+            .zip(self.hmin.par_iter_mut())
             .zip(self.vol.par_iter_mut())
             .enumerate()
-            .for_each(|(i, (((kern, met), rad), vol))| {
+            .for_each(|(i, ((((kern, met), rad), hmin), vol))| {
                 *kern = TensorKernel::new(&k, &p.g[i]);
                 *met = kern.metric;
-                *rad = smoothing::search_radius(&p.g[i]);
+                // One eigen-solve per particle and step: the search radius
+                // (`smoothing::search_radius`) and `h_min` (`smoothing::h_min`) from it.
+                let e = smoothing::metric_eigenvalues(&p.g[i]);
+                *rad = 2.0 / e[0].sqrt();
+                *hmin = 1.0 / e[D - 1].sqrt();
                 *vol = p.m[i] / p.rho[i];
             });
         if self.stages.contact {
-            self.full_nl
-                .rebuild(&p.x, &self.metric, &self.radius, &self.domain);
+            // The full lists only feed the per-body lists and the contact pairs: no transpose.
+            self.verlet.update(
+                &p.x,
+                &self.metric,
+                &self.radius,
+                &self.domain,
+                &mut self.full_nl,
+                false,
+            );
             contact::same_body_lists(&self.full_nl, &p.body, &mut self.op.nl);
             let spacing: Vec<f64> = self.vol.iter().map(|v| v.powf(1.0 / D as f64)).collect();
             contact::contact_pairs(
@@ -447,9 +475,14 @@ impl<const D: usize> Solver<D> {
                 &mut self.contact_pairs,
             );
         } else {
-            let mut nl = std::mem::take(&mut self.op.nl);
-            nl.rebuild(&p.x, &self.metric, &self.radius, &self.domain);
-            self.op.nl = nl;
+            self.verlet.update(
+                &p.x,
+                &self.metric,
+                &self.radius,
+                &self.domain,
+                &mut self.op.nl,
+                true,
+            );
         }
         self.op.rebuild(&p.x, &self.vol, &self.kernels, &k, &self.domain);
         self.fallbacks_total += self.op.fallbacks.total() as u64;
@@ -490,7 +523,7 @@ impl<const D: usize> Solver<D> {
                         let div = l[i].trace();
                         if div < 0.0 {
                             let c = mat.longitudinal_sound_speed(rho, st.u[i]);
-                            let h = smoothing::h_min(&p.g[i]);
+                            let h = self.hmin[i];
                             rho * (vc.linear * c * h * (-div) + vc.quadratic * h * h * div * div)
                         } else {
                             0.0
@@ -587,7 +620,7 @@ impl<const D: usize> Solver<D> {
         let p = &self.state.particles;
         let m = (0..p.len())
             .into_par_iter()
-            .map(|i| smoothing::h_min(&p.g[i]) / (self.sound_speed(i) + p.v[i].norm()))
+            .map(|i| self.hmin[i] / (self.sound_speed(i) + p.v[i].norm()))
             .reduce(|| f64::INFINITY, f64::min);
         self.config.cfl * m
     }
@@ -719,6 +752,7 @@ impl<const D: usize> Solver<D> {
         if self.config.resort_every > 0 && self.state.step.is_multiple_of(self.config.resort_every) {
             let perm = crate::sfc::morton_order(&self.state.particles.x);
             self.state.permute(&perm);
+            self.verlet.invalidate();
             crate::sfc::apply_permutation(&mut l_half, &perm);
             crate::sfc::apply_permutation(&mut self.had_neighbours, &perm);
             if !self.f_ext.is_empty() {
@@ -1080,6 +1114,79 @@ mod tests {
         // Continuum coupling sticks: same setup, bodies start in contact.
         let c = two_blocks(ContactMode::Continuum, 50.0, 0.0);
         assert!(!c.stages.contact);
+    }
+
+    /// Bit-for-bit comparison of two runs' states.
+    fn assert_same_state<const D: usize>(a: &Solver<D>, b: &Solver<D>, what: &str) {
+        let (pa, pb) = (&a.state.particles, &b.state.particles);
+        assert_eq!(pa.x, pb.x, "{what}: positions");
+        assert_eq!(pa.v, pb.v, "{what}: velocities");
+        assert_eq!(pa.rho, pb.rho, "{what}: densities");
+        assert_eq!(pa.g, pb.g, "{what}: smoothing tensors");
+        assert_eq!(a.state.u, b.state.u, "{what}: internal energy");
+        assert_eq!(a.state.s, b.state.s, "{what}: deviatoric stress");
+        assert_eq!(a.op.nl.j, b.op.nl.j, "{what}: neighbour lists");
+    }
+
+    /// `block` plus a rigid spin about the block's centre (edge speed `edge` m/s in the
+    /// 0-1 plane), so that displacements keep growing.
+    fn spinning_block<const D: usize>(n: usize, mat: Material, config: SolverConfig, edge: f64) -> Solver<D> {
+        let mut s = block::<D>(n, mat, config);
+        let half = 0.5 * n as f64 * 1e-3;
+        let omega = edge / half;
+        for (x, v) in s.state.particles.x.iter().zip(s.state.particles.v.iter_mut()) {
+            v[0] -= omega * (x[1] - half);
+            v[1] += omega * (x[0] - half);
+        }
+        let v = s.state.particles.v.clone();
+        s.op.velocity_gradient(&v, &mut s.l_cur);
+        s
+    }
+
+    #[test]
+    fn neighbour_skin_does_not_change_results() {
+        // Without re-sorting, the validity bound alone triggers the searches.
+        for (skin, resort_every) in [(0.05, 0), (0.15, 50), (0.4, 0)] {
+            let cfg = |skin| SolverConfig {
+                smoothing: SmoothingModel::Tensor,
+                neighbour_skin: skin,
+                resort_every,
+                ..Default::default()
+            };
+            let mut a = spinning_block::<2>(12, material::paper_steel(), cfg(0.0), 50.0);
+            let mut b = spinning_block::<2>(12, material::paper_steel(), cfg(skin), 50.0);
+            for _ in 0..300 {
+                a.step().unwrap();
+                b.step().unwrap();
+            }
+            assert_same_state(&a, &b, "2D");
+            let (sr, ru) = (b.verlet.searches, b.verlet.reuses);
+            eprintln!("2D skin {skin}: {sr} searches, {ru} reuses");
+            assert!(ru > 100 && sr > 1, "2D skin {skin}: {sr} searches, {ru} reuses");
+            assert_eq!(a.verlet.reuses, 0);
+            let mut a = spinning_block::<3>(6, material::paper_steel(), cfg(0.0), 50.0);
+            let mut b = spinning_block::<3>(6, material::paper_steel(), cfg(skin), 50.0);
+            for _ in 0..120 {
+                a.step().unwrap();
+                b.step().unwrap();
+            }
+            assert_same_state(&a, &b, "3D");
+            let (sr, ru) = (b.verlet.searches, b.verlet.reuses);
+            eprintln!("3D skin {skin}: {sr} searches, {ru} reuses");
+            assert!(ru > 50, "3D skin {skin}: {sr} searches, {ru} reuses");
+        }
+        // Separable contact filters the full lists by body: same results too.
+        let mut a = two_blocks(ContactMode::Separable, 50.0, 0.2);
+        let mut b = two_blocks(ContactMode::Separable, 50.0, 0.2);
+        a.verlet = VerletLists::new(0.0);
+        b.verlet = VerletLists::new(0.15);
+        for _ in 0..400 {
+            a.step().unwrap();
+            b.step().unwrap();
+        }
+        assert_same_state(&a, &b, "separable");
+        let (sr, ru) = (b.verlet.searches, b.verlet.reuses);
+        assert!(ru > 100, "separable: {sr} searches, {ru} reuses");
     }
 
     #[test]
