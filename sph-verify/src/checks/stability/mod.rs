@@ -789,7 +789,16 @@ impl Check for Stability {
              paper's figures.\n* The rings are built in the check (an annulus is not a scene \
              primitive), so there is no case file for them.\n* The shear runs have no \
              Lees-Edwards boundary: the flow is driven by prescribed rows, and plastic \
-             localisation near them is part of what is measured."
+             localisation near them is part of what is measured.\n* Only the 6 km/s disk is \
+             a case file (`cases/hypervelocity-disk-6000-2d.toml`); the bar's linear initial \
+             velocity field and the rings' annuli are not expressible in a scene.\n\
+             * Core changes that would make this cleaner: an `annulus` shape (or shape \
+             subtraction) in `sph_core::geometry`; a linear initial velocity field \
+             (`v = v0 + A x`) for scene bodies; a separable-contact penalty built on the \
+             reference spacing and modulus (conservative in the positions, so the physical \
+             energy would be conserved to O(dt^2)); the fragment and clustering metrics of \
+             `sph_core::metrics::impact_metrics` as functions of their own (the tension part \
+             calls the impact metrics with a dummy geometry)."
         );
         let mut top = String::from(
             "## Findings\n\nWhat fails and what holds, from the tables below (a variant that does \

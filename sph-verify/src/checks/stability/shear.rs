@@ -19,6 +19,7 @@ use sph_core::{Domain, Particles, SmoothingModel, Vect};
 
 use super::common::{self, corr_key, RunStats};
 use crate::check::{CheckReport, Table, Tier};
+use crate::plot::{self, Series};
 use crate::report::{fmt_num, md_table};
 
 /// Lattice spacing (m).
@@ -72,7 +73,18 @@ fn variant_name(s: SmoothingModel) -> &'static str {
     }
 }
 
-fn run_one(plan: &Plan, c: Correction, s: SmoothingModel) -> RunStats {
+/// Aspect ratio of the tensor kernel `G = G0 F^-1` (isotropic `G0`) after homogeneous simple
+/// shear `F = [[1, gamma], [0, 1]]`: the principal stretches satisfy
+/// `lambda^2 = 1 + gamma^2/2 +- gamma sqrt(1 + gamma^2/4)` with `lambda_1 lambda_2 = 1`, so the
+/// aspect ratio `lambda_1 / lambda_2 = lambda_1^2`.
+pub fn homogeneous_shear_aspect(gamma: f64) -> f64 {
+    1.0 + 0.5 * gamma * gamma + gamma * (1.0 + 0.25 * gamma * gamma).sqrt()
+}
+
+/// Largest kernel aspect ratio against the shear reached, every `HISTORY_EVERY` steps.
+const HISTORY_EVERY: u64 = 10;
+
+fn run_one(plan: &Plan, c: Correction, s: SmoothingModel) -> (RunStats, Vec<(f64, f64)>) {
     let mat = material::paper_steel();
     let h = plan.ny as f64 * DX;
     let yc = 0.5 * h;
@@ -93,15 +105,28 @@ fn run_one(plan: &Plan, c: Correction, s: SmoothingModel) -> RunStats {
     let mut solver = match Solver::new(State::new(p, prescribed), vec![mat], domain, cfg) {
         Ok(s) => s,
         Err(e) => {
-            return RunStats {
+            let st = RunStats {
                 error: Some(format!("setup: {e}")),
                 ..Default::default()
-            }
+            };
+            return (st, Vec::new());
         }
     };
     solver.discard_last_good();
     let t_end = plan.gamma / gamma_dot;
-    common::drive(&mut solver, t_end, 500_000, |_| None, |_| {})
+    let mut history = vec![(0.0, common::aspect_max(&solver.state.particles))];
+    let st = common::drive(
+        &mut solver,
+        t_end,
+        500_000,
+        |_| None,
+        |sv| {
+            if sv.state.step % HISTORY_EVERY == 0 {
+                history.push((sv.state.t * gamma_dot, common::aspect_max(&sv.state.particles)));
+            }
+        },
+    );
+    (st, history)
 }
 
 /// Run the shear part; returns its Markdown section.
@@ -114,7 +139,8 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         (Correction::None, SmoothingModel::Tensor),
         (Correction::None, limited()),
     ];
-    let outs = common::run_parallel(&jobs, |_| 1.0, |&(c, s)| run_one(&plan, c, s));
+    let runs = common::run_parallel(&jobs, |_| 1.0, |&(c, s)| run_one(&plan, c, s));
+    let outs: Vec<RunStats> = runs.iter().map(|r| r.0.clone()).collect();
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -218,13 +244,31 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
             )
         })
         .collect();
-    let homogeneous = {
-        // Aspect ratio of G0 F^-1 for simple shear F = [[1, gamma], [0, 1]]:
-        // lambda^2 = 1 + gamma^2/2 +- gamma sqrt(1 + gamma^2/4), aspect = lambda_1 / lambda_2.
-        let g = plan.gamma;
-        let l1 = 1.0 + 0.5 * g * g + g * (1.0 + 0.25 * g * g).sqrt();
-        l1.sqrt() / (1.0 / l1).sqrt()
-    };
+    let homogeneous = homogeneous_shear_aspect(plan.gamma);
+    let series: Vec<Series> = jobs
+        .iter()
+        .zip(&runs)
+        .filter(|(j, _)| j.1 != SmoothingModel::ConstantScalar)
+        .map(|(&(c, s), r)| Series::new(format!("{} / {}", c.name(), variant_name(s)), r.1.clone()))
+        .chain(std::iter::once(Series::new(
+            "homogeneous simple shear",
+            (0..=40)
+                .map(|k| {
+                    let g = plan.gamma * k as f64 / 40.0;
+                    (g, homogeneous_shear_aspect(g))
+                })
+                .collect(),
+        )))
+        .collect();
+    if let Ok(svg) = plot::linear(
+        "sustained shear: largest kernel aspect ratio",
+        "shear gamma",
+        "max aspect ratio",
+        &series,
+    ) {
+        rep.plot("shear_aspect", svg);
+        let _ = writeln!(md, "\n![shear_aspect](shear_aspect.svg)\n");
+    }
     findings.push(format!(
         "**Sustained shear to gamma = {}** (homogeneous simple shear would give aspect {}): {}.",
         plan.gamma,
