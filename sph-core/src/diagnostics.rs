@@ -45,6 +45,11 @@ pub struct Diagnostics {
     pub fallbacks_total: u64,
     /// Particle-steps in which the anisotropy limiter acted, summed over the run.
     pub limited_total: u64,
+    /// Particles whose support holds only themselves.
+    pub isolated: usize,
+    /// Times a particle lost all its neighbours and flew on ballistically
+    /// (`IsolatedParticles::Ballistic`), summed over the run.
+    pub isolated_events: u64,
     /// Largest `|v|`.
     pub v_max: f64,
     /// Largest kernel aspect ratio.

@@ -72,6 +72,22 @@ pub enum ContactMode {
     Separable,
 }
 
+/// What the solver does when a particle that had neighbours loses them all (its support
+/// holds only itself).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IsolatedParticles {
+    /// Stop the run with `FailureCause::LostNeighbours` (the default).
+    #[default]
+    Stop,
+    /// Let it fly on (a documented fallback, counted in `Solver::isolated_events` and
+    /// `Diagnostics::isolated`): with only itself in its support its corrected gradient is
+    /// zero, so it feels no force, its density, stress and smoothing stay constant, and it
+    /// moves ballistically until it meets other particles again. The energy balance is
+    /// unaffected (a spalled fragment of one particle keeps its kinetic and internal energy).
+    Ballistic,
+}
+
 /// Choices made once per run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolverConfig {
@@ -103,6 +119,8 @@ pub struct SolverConfig {
     /// The gather lists are exactly those of a search every step, so results do not depend
     /// on it; it only trades search work against filtering work. 0: search every step.
     pub neighbour_skin: f64,
+    /// Particles that lose all their neighbours: stop, or let them fly on.
+    pub isolated: IsolatedParticles,
 }
 
 impl Default for SolverConfig {
@@ -120,6 +138,7 @@ impl Default for SolverConfig {
             contact_penalty: 1.0,
             hourglass: None,
             neighbour_skin: 0.15,
+            isolated: IsolatedParticles::Stop,
         }
     }
 }
@@ -239,6 +258,8 @@ pub struct Solver<const D: usize> {
     pub fallbacks_total: u64,
     /// Particle-steps in which the limiter acted.
     pub limited_total: u64,
+    /// Times a particle lost all its neighbours and flew on (`IsolatedParticles::Ballistic`).
+    pub isolated_events: u64,
     /// The state before the last step (written out when a step fails).
     pub last_good: Option<State<D>>,
     keep_last_good: bool,
@@ -332,6 +353,7 @@ impl<const D: usize> Solver<D> {
             dt_last: 0.0,
             fallbacks_total: 0,
             limited_total: 0,
+            isolated_events: 0,
             last_good: None,
             keep_last_good: true,
             walls: Vec::new(),
@@ -795,6 +817,16 @@ impl<const D: usize> Solver<D> {
         self.l_half = l_half;
         self.dt_last = dt;
         self.check_state()?;
+        if self.config.isolated == IsolatedParticles::Ballistic {
+            // Count each loss once; a particle that meets others again is watched again.
+            for i in 0..self.len() {
+                let has = self.op.nl.count(i) > 1;
+                if self.had_neighbours[i] && !has {
+                    self.isolated_events += 1;
+                }
+                self.had_neighbours[i] = has;
+            }
+        }
         Ok(dt)
     }
 
@@ -876,7 +908,10 @@ impl<const D: usize> Solver<D> {
                 if !st.s.is_empty() && !st.s[i].iter().all(|v| v.is_finite()) {
                     return Some((i, FailureCause::NonFinite("stress")));
                 }
-                if self.had_neighbours[i] && self.op.nl.count(i) <= 1 {
+                if self.config.isolated == IsolatedParticles::Stop
+                    && self.had_neighbours[i]
+                    && self.op.nl.count(i) <= 1
+                {
                     return Some((i, FailureCause::LostNeighbours));
                 }
                 None
@@ -924,6 +959,7 @@ impl<const D: usize> Solver<D> {
             fallbacks: self.op.fallbacks.total(),
             fallbacks_total: self.fallbacks_total,
             limited_total: self.limited_total,
+            isolated_events: self.isolated_events,
             boundary_work: self.state.boundary_work,
             penalty_energy: self.penalty_energy,
             hourglass_energy: self.hourglass_energy,
@@ -946,6 +982,7 @@ impl<const D: usize> Solver<D> {
             d.rho_min = d.rho_min.min(p.rho[i]);
             d.rho_max = d.rho_max.max(p.rho[i]);
             let c = self.op.nl.count(i);
+            d.isolated += (c <= 1) as usize;
             d.neighbours_min = d.neighbours_min.min(c);
             d.neighbours_max = d.neighbours_max.max(c);
             nsum += c;
@@ -1187,6 +1224,68 @@ mod tests {
         assert_same_state(&a, &b, "separable");
         let (sr, ru) = (b.verlet.searches, b.verlet.reuses);
         assert!(ru > 100, "separable: {sr} searches, {ru} reuses");
+    }
+
+    /// A block and one particle just inside the support of its corner particle, moving away
+    /// at 200 m/s.
+    fn block_with_escapee(isolated: IsolatedParticles) -> Solver<2> {
+        let mat = material::paper_steel_elastic();
+        let mut p = Particles::<2>::new();
+        let dx = 1e-3;
+        for i in 0..8 {
+            for j in 0..8 {
+                let x = Vect::<2>::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
+                p.push(
+                    x,
+                    Vect::<2>::zeros(),
+                    mat.rho0 * dx * dx,
+                    mat.rho0,
+                    1.3 * dx,
+                    0,
+                    0,
+                );
+            }
+        }
+        // 2.55 mm from the corner particle: inside its support (2h = 2.6 mm) only.
+        let x = Vect::<2>::new(7.5e-3 + 1.8e-3, 7.5e-3 + 1.8e-3);
+        let v = Vect::<2>::new(200.0, 200.0);
+        p.push(x, v, mat.rho0 * dx * dx, mat.rho0, 1.3 * dx, 0, 0);
+        let n = p.len();
+        // Constant smoothing: a tensor support would stretch after it and keep it attached.
+        let cfg = SolverConfig {
+            isolated,
+            smoothing: SmoothingModel::ConstantScalar,
+            ..Default::default()
+        };
+        Solver::new(State::new(p, vec![None; n]), vec![mat], Domain::open(), cfg).unwrap()
+    }
+
+    #[test]
+    fn isolated_particles_stop_the_run_or_fly_on_counted() {
+        let mut s = block_with_escapee(IsolatedParticles::Stop);
+        let err = (0..400)
+            .find_map(|_| s.step().err())
+            .expect("the escapee must trip the guard");
+        assert_eq!(err.cause, FailureCause::LostNeighbours, "{err}");
+        let mut s = block_with_escapee(IsolatedParticles::Ballistic);
+        let d0 = s.diagnostics();
+        for _ in 0..400 {
+            s.step().unwrap();
+        }
+        let d = s.diagnostics();
+        assert_eq!(s.isolated_events, 1);
+        assert_eq!((d.isolated, d.isolated_events), (1, 1));
+        // It flies on at constant velocity and the budget still closes.
+        let i = (0..s.len()).find(|&i| s.op.nl.count(i) == 1).unwrap();
+        let v = s.state.particles.v[i];
+        assert!(v[0] > 100.0 && v[1] > 100.0, "{v:?}");
+        let later = {
+            s.step().unwrap();
+            s.state.particles.v[(0..s.len()).find(|&i| s.op.nl.count(i) == 1).unwrap()]
+        };
+        assert_eq!(v, later, "no force on an isolated particle");
+        let e = (d.total - d0.total).abs() / d0.kinetic;
+        assert!(e < 1e-10, "energy error {e}");
     }
 
     #[test]

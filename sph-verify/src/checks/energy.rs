@@ -44,7 +44,7 @@ use rand_chacha::ChaCha8Rng;
 use sph_core::diagnostics::{cross3, pad3};
 use sph_core::material::{self, Material};
 use sph_core::operator::{build_from_tensors, Correction, OperatorConfig};
-use sph_core::solver::{EnergyUpdate, Solver, SolverConfig, State, Viscosity};
+use sph_core::solver::{EnergyUpdate, IsolatedParticles, Solver, SolverConfig, State, Viscosity};
 use sph_core::testsets::{box_set, Distribution};
 use sph_core::{Domain, Mat, Particles, SmoothingModel, Vect};
 
@@ -388,6 +388,8 @@ struct RunResult {
     identity_err: f64,
     eps_p_max: f64,
     fallbacks: u64,
+    /// Particles that lost all neighbours and flew on (`IsolatedParticles::Ballistic`).
+    isolated: u64,
     wall: f64,
     /// `(t, relative energy error)` after every step.
     history: Vec<(f64, f64)>,
@@ -497,6 +499,10 @@ fn solver_config(spec: &RunSpec) -> SolverConfig {
         fixed_dt: spec.fixed_dt,
         energy_update: spec.update,
         viscosity: spec.viscosity.then_some(VISCOSITY),
+        // A particle knocked out of its neighbourhood (spall of the weaker variants at
+        // 800 m/s) flies on ballistically, counted in `isolated_events`: the budget is what
+        // this check measures, and a lone particle keeps it.
+        isolated: IsolatedParticles::Ballistic,
         ..Default::default()
     }
 }
@@ -572,6 +578,7 @@ fn run_one<const D: usize>(spec: &RunSpec) -> RunResult {
         identity_err: 0.0,
         eps_p_max: 0.0,
         fallbacks: 0,
+        isolated: 0,
         wall: 0.0,
         history: Vec::new(),
         error: None,
@@ -648,6 +655,7 @@ fn run_one<const D: usize>(spec: &RunSpec) -> RunResult {
     res.steps = s.state.step;
     res.end_time = s.state.t;
     res.fallbacks = s.fallbacks_total;
+    res.isolated = s.isolated_events;
     res
 }
 
@@ -906,6 +914,10 @@ fn build_report(
     let failed_runs: Vec<&RunResult> = runs.iter().filter(|r| !r.ok()).collect();
     rep.metric("runs_total", runs.len() as f64);
     rep.metric("runs_failed", failed_runs.len() as f64);
+    rep.metric(
+        "isolated_events_total",
+        runs.iter().map(|r| r.isolated).sum::<u64>() as f64,
+    );
     let solver_id_max = max_of(ok_runs.iter().map(|r| r.identity_err));
     rep.metric("solver_identity_err_max", solver_id_max);
     let energy_max = max_of(
@@ -1309,6 +1321,38 @@ fn build_report(
             above.join("\n")
         );
     }
+    let isolated: Vec<String> = runs
+        .iter()
+        .filter(|r| r.isolated > 0)
+        .map(|r| {
+            format!(
+                "- {}{} {}D {} {} viscosity {}: {} particle(s)",
+                r.spec.case.name(),
+                r.spec
+                    .case
+                    .speed()
+                    .map_or_else(String::new, |v| format!(" {} m/s", fmt_num(v))),
+                r.spec.dim,
+                r.spec.variant.name(),
+                smoothing_name(r.spec.smoothing),
+                if r.spec.viscosity { "on" } else { "off" },
+                r.isolated
+            )
+        })
+        .collect();
+    let _ = writeln!(
+        md,
+        "\n**Isolated particles.** The runs use `IsolatedParticles::Ballistic`: a particle whose \
+         support comes to hold only itself flies on with zero force (its corrected gradient is \
+         zero) instead of stopping the run, and is counted (`isolated_events` in runs.csv). \
+         Its kinetic and internal energy stay in the budget, so the conservation targets apply \
+         unchanged. {}",
+        if isolated.is_empty() {
+            "No particle was isolated in these runs.".to_owned()
+        } else {
+            format!("Runs with isolated particles:\n\n{}", isolated.join("\n"))
+        }
+    );
     if !failed_runs.is_empty() {
         let _ = writeln!(
             md,
@@ -1560,6 +1604,7 @@ fn tables(ident: &[IdentityRow], runs: &[RunResult], drift: &[DriftRow]) -> Vec<
             "energy_err_final",
             "identity_err",
             "fallbacks_total",
+            "isolated_events",
             "error",
         ],
     );
@@ -1584,6 +1629,7 @@ fn tables(ident: &[IdentityRow], runs: &[RunResult], drift: &[DriftRow]) -> Vec<
             run_failed_cell(r, r.energy_err_final),
             run_failed_cell(r, r.identity_err),
             r.fallbacks.into(),
+            r.isolated.into(),
             r.error.clone().unwrap_or_default().into(),
         ]);
     }
