@@ -3,7 +3,10 @@
 //! * `kernel/*`: one M4 kernel evaluation (value and gradient), scalar and tensor forms;
 //! * `neighbour_build/*`: `NeighbourList::build` (gather lists and their transpose, fresh
 //!   allocations); `neighbour_rebuild/*`: the same in place (`NeighbourList::rebuild`, as the
-//!   solver does every step);
+//!   solver does when its candidate lists expire); `neighbour_verlet_filter/*`:
+//!   `VerletLists::update` served from stored candidates (skin 0.15, the solver's default):
+//!   filter, compare and, since the positions alternate between two states whose lists
+//!   differ, assemble and transpose: what the solver does on most steps;
 //! * `fpm_rebuild/*`: `CorrectedOperator::rebuild` with the `fpm` correction;
 //! * `velocity_gradient/*`, `apply_transpose/*`: one application of the operator and of its
 //!   adjoint;
@@ -22,7 +25,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Samplin
 use sph_bench::{kernel_samples, neighbour_stats, pool, standard_set, BenchSet};
 use sph_core::kernel::{grad_w_scalar, w_scalar, CubicSpline, TensorKernel};
 use sph_core::linalg::{Mat, Vect};
-use sph_core::neighbours::NeighbourList;
+use sph_core::neighbours::{NeighbourList, VerletLists};
 use sph_core::{CorrectedOperator, Domain, OperatorConfig};
 
 /// Particle counts (approximate: `side^D` with `side = round(n^(1/D))`).
@@ -130,6 +133,36 @@ fn dimension<const D: usize>(c: &mut Criterion) {
             g.bench_function(id(t), |b| {
                 b.iter(|| p.install(|| nl.rebuild(&set.x, &set.metric, &set.radius, &domain)))
             });
+        }
+        g.finish();
+
+        // The solver's usual step: candidates from a search with a skin, filtered. Positions
+        // alternate between the set and a copy stretched about the centre so that the
+        // outermost particles move by 0.02 spacings: some pairs change every update (no
+        // "unchanged" shortcut) while the candidates stay valid.
+        let mut g = heavy_group(c, "neighbour_verlet_filter", pairs);
+        let centre = set.x.iter().sum::<Vect<D>>() / set.x.len() as f64;
+        let half = set.x.iter().map(|x| (x - centre).amax()).fold(0.0, f64::max);
+        let f = 1.0 + 0.02 * set.dx / half;
+        let stretched: Vec<Vect<D>> = set.x.iter().map(|x| centre + (x - centre) * f).collect();
+        for t in THREADS {
+            let p = pool(t);
+            let mut vl = VerletLists::<D>::new(0.15);
+            let mut nl = NeighbourList::default();
+            p.install(|| vl.update(&set.x, &set.metric, &set.radius, &domain, &mut nl, true));
+            let mut flip = false;
+            g.bench_function(id(t), |b| {
+                b.iter(|| {
+                    flip = !flip;
+                    let x = if flip { &stretched } else { &set.x };
+                    p.install(|| vl.update(x, &set.metric, &set.radius, &domain, &mut nl, true))
+                })
+            });
+            assert_eq!(vl.searches, 1, "the candidates must stay valid in this benchmark");
+            assert!(
+                vl.unchanged == 0,
+                "the lists must change between the two position sets"
+            );
         }
         g.finish();
 
