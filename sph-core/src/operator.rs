@@ -291,6 +291,40 @@ impl<const D: usize> CorrectedOperator<D> {
         });
     }
 
+    /// `velocity_gradient` of two velocity fields in one pass over the pairs (each output
+    /// bit-identical to its own `velocity_gradient`; the pair data are read once).
+    pub fn velocity_gradient2(
+        &self,
+        va: &[Vect<D>],
+        vb: &[Vect<D>],
+        out_a: &mut [Mat<D>],
+        out_b: &mut [Mat<D>],
+    ) {
+        let nl = &self.nl;
+        assert_eq!(out_a.len(), nl.len());
+        assert_eq!(out_b.len(), nl.len());
+        out_a
+            .par_iter_mut()
+            .zip(out_b.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (oa, ob))| {
+                let range = nl.offsets[i]..nl.offsets[i + 1];
+                let mut sa = Mat::<D>::zeros();
+                let mut sb = Mat::<D>::zeros();
+                for (&j, g) in nl.j[range.clone()].iter().zip(&self.gv[range]) {
+                    let (xa, xb) = (&va[j as usize], &vb[j as usize]);
+                    for b in 0..D {
+                        for a in 0..D {
+                            sa[(a, b)] += xa[a] * g[b];
+                            sb[(a, b)] += xb[a] * g[b];
+                        }
+                    }
+                }
+                *oa = sa;
+                *ob = sb;
+            });
+    }
+
     /// The adjoint of `velocity_gradient`: `out_n = sum_{i : n in N(i)} S_i (V_n g_in)`.
     /// With `S_i = V_i sigma_i` the variational force is `F_n = -out_n` (eq. 16).
     ///
@@ -915,6 +949,30 @@ mod tests {
             },
         );
         assert_eq!(op.fallbacks.to_none, x.len());
+    }
+
+    #[test]
+    fn fused_velocity_gradient_equals_two_separate_ones() {
+        let set = box_set::<3>(7, 1.3, Distribution::Jittered(0.3), 5);
+        let op = op_for(&set, Correction::Fpm);
+        let n = set.x.len();
+        let va: Vec<Vect<3>> = set
+            .x
+            .iter()
+            .map(|x| Vect::<3>::new(x[1].sin(), x[2] * x[0], -x[1]))
+            .collect();
+        let vb: Vec<Vect<3>> = set
+            .x
+            .iter()
+            .map(|x| Vect::<3>::new(x[2], x[0].cos(), x[0] * x[1]))
+            .collect();
+        let (mut a1, mut b1) = (vec![Mat::<3>::zeros(); n], vec![Mat::<3>::zeros(); n]);
+        let (mut a2, mut b2) = (vec![Mat::<3>::zeros(); n], vec![Mat::<3>::zeros(); n]);
+        op.velocity_gradient(&va, &mut a1);
+        op.velocity_gradient(&vb, &mut b1);
+        op.velocity_gradient2(&va, &vb, &mut a2, &mut b2);
+        assert_eq!(a1, a2);
+        assert_eq!(b1, b2);
     }
 
     #[test]

@@ -249,6 +249,8 @@ pub struct Solver<const D: usize> {
     pub l_cur: Vec<Mat<D>>,
     l_half: Vec<Mat<D>>,
     l_tmp: Vec<Mat<D>>,
+    /// `v^{n+1/2}`, kept over the second half kick.
+    v_half: Vec<Vect<D>>,
     vol: Vec<f64>,
     had_neighbours: Vec<bool>,
     dt0: Option<f64>,
@@ -347,6 +349,7 @@ impl<const D: usize> Solver<D> {
             l_cur: vec![Mat::<D>::zeros(); n],
             l_half: vec![Mat::<D>::zeros(); n],
             l_tmp: vec![Mat::<D>::zeros(); n],
+            v_half: Vec::new(),
             vol: vec![0.0; n],
             had_neighbours: vec![],
             dt0: None,
@@ -793,18 +796,17 @@ impl<const D: usize> Solver<D> {
         self.rebuild_operator();
         self.compute_forces(&l_half)?;
 
-        // Second half kick, with forces at x^{n+1}.
-        let v = std::mem::take(&mut self.state.particles.v);
-        let mut la = std::mem::take(&mut self.l_tmp);
-        self.op.velocity_gradient(&v, &mut la);
-        self.state.particles.v = v;
+        // Second half kick, with forces at x^{n+1}; L(v^{n+1/2}) and L(v^{n+1}) at x^{n+1}
+        // in one pass over the pairs.
+        self.v_half.clone_from(&self.state.particles.v);
         if compatible {
             self.hourglass_power(false);
         }
         let w2 = self.half_kick(dt);
         let v = std::mem::take(&mut self.state.particles.v);
+        let mut la = std::mem::take(&mut self.l_tmp);
         let mut l_cur = std::mem::take(&mut self.l_cur);
-        self.op.velocity_gradient(&v, &mut l_cur);
+        self.op.velocity_gradient2(&self.v_half, &v, &mut la, &mut l_cur);
         self.state.particles.v = v;
         if compatible {
             self.energy_half(dt, &la, &l_cur);
