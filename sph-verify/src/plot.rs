@@ -570,12 +570,10 @@ impl Raster {
         }
     }
 
-    /// Paint an opaque disc of radius `r` (pixels) centred at `(cx, cy)` (pixels, may be
+    /// Paint an opaque disc of radius `rr` (pixels) centred at `(cx, cy)` (pixels, may be
     /// fractional), clipped to the pixel box `clip = (x0, y0, x1, y1)` (exclusive ends): a
-    /// pixel is painted when its centre lies within `r + 0.5` of the disc centre, so a radius
-    /// of 1 px still gives a visible 3 x 3 dot, as plotters' `Circle` does.
-    fn disc(&mut self, cx: f64, cy: f64, r: f64, colour: RGBColor, clip: (usize, usize, usize, usize)) {
-        let rr = r + 0.5;
+    /// pixel is painted when its centre lies within `rr` of the disc centre.
+    fn disc(&mut self, cx: f64, cy: f64, rr: f64, colour: RGBColor, clip: (usize, usize, usize, usize)) {
         let lo = |c: f64, min: usize| ((c - rr).floor().max(min as f64)) as usize;
         let hi = |c: f64, max: usize| ((c + rr).ceil().max(0.0) as usize).min(max);
         let (x0, x1) = (lo(cx, clip.0), hi(cx, clip.2.min(self.w)));
@@ -607,6 +605,26 @@ impl Raster {
         }
         Ok(out)
     }
+}
+
+/// `b64` with a line break inserted wherever the next character would complete `nan` or
+/// `inf` (any case), so that no report file contains a token that reads as a non-finite
+/// number. Decoders of `data:` URIs skip ASCII whitespace in base64 (browsers' forgiving
+/// base64, librsvg), so the image is unchanged.
+fn break_non_finite_words(b64: &str) -> String {
+    let mut out = String::with_capacity(b64.len() + b64.len() / 64);
+    let (mut a, mut b) = ('\n', '\n');
+    for c in b64.chars() {
+        let w = [a, b, c].map(|x| x.to_ascii_lowercase());
+        if w == ['n', 'a', 'n'] || w == ['i', 'n', 'f'] {
+            out.push('\n');
+            b = '\n';
+        }
+        out.push(c);
+        a = b;
+        b = c;
+    }
+    out
 }
 
 /// Standard base64 (RFC 4648, with padding) of `bytes`, for a `data:` URI.
@@ -756,28 +774,36 @@ fn draw_scatter(
             if let (Some(img), Some(s)) = (image.as_mut(), raster) {
                 // The same two passes, painted into the raster in backend pixel coordinates
                 // (clipped to the plotting area, as the SVG circles are by the chart).
-                let (xr, yr) = chart.plotting_area().get_pixel_range();
+                let (pxr, pyr) = chart.plotting_area().get_pixel_range();
                 let s = s as usize;
                 let clip = (
-                    xr.start.max(0) as usize * s,
-                    yr.start.max(0) as usize * s,
-                    xr.end.max(0) as usize * s,
-                    yr.end.max(0) as usize * s,
+                    pxr.start.max(0) as usize * s,
+                    pyr.start.max(0) as usize * s,
+                    pxr.end.max(0) as usize * s,
+                    pyr.end.max(0) as usize * s,
                 );
                 let sf = s as f64;
+                // The chart's data-to-pixel map, calibrated on the corners of the data range
+                // and applied in floating point: backend coordinates are whole pixels, and
+                // rounding every particle to a whole pixel before supersampling would print
+                // moire stripes into a lattice.
+                let (a0, b0) = chart.backend_coord(&(xr.0, yr.0));
+                let (a1, b1) = chart.backend_coord(&(xr.1, yr.1));
+                let map = |p: (f64, f64)| -> (f64, f64) {
+                    let u = f64::from(a0) + (p.0 - xr.0) / (xr.1 - xr.0) * f64::from(a1 - a0);
+                    let v = f64::from(b0) + (p.1 - yr.0) / (yr.1 - yr.0) * f64::from(b1 - b0);
+                    // +0.5: the centre of the pixel, as plotters draws a circle there.
+                    ((u + 0.5) * sf, (v + 0.5) * sf)
+                };
+                // A disc of radius r + 1/4 pixel: about as wide as plotters' filled circle of
+                // radius r (2r + 1 pixels) less a quarter pixel each side, so particles one
+                // marker diameter apart stay distinguishable.
+                let rr = (f64::from(r) + 0.25) * sf;
                 for missing in [true, false] {
                     for (p, v) in pts().filter(|(_, v)| v.is_finite() != missing) {
-                        let (px, py) = chart.backend_coord(&p);
                         let colour = if missing { MISSING } else { colour_of(v) };
-                        // Backend coordinates are pixel corners; +0.5 puts the disc centre on
-                        // the pixel centre, as plotters does for a circle at that coordinate.
-                        img.disc(
-                            (f64::from(px) + 0.5) * sf,
-                            (f64::from(py) + 0.5) * sf,
-                            f64::from(r) * sf,
-                            colour,
-                            clip,
-                        );
+                        let (cx, cy) = map(p);
+                        img.disc(cx, cy, rr, colour, clip);
                     }
                 }
             } else {
@@ -858,7 +884,7 @@ fn draw_scatter(
         let tag = format!(
             "<image x=\"0\" y=\"0\" width=\"{w}\" height=\"{h}\" preserveAspectRatio=\"none\" \
              href=\"data:image/png;base64,{}\"/>\n",
-            base64(&png)
+            break_non_finite_words(&base64(&png))
         );
         match buf.rfind("</svg>") {
             Some(i) => buf.insert_str(i, &tag),
@@ -994,6 +1020,11 @@ mod tests {
         let svg = raster_particles("field", &pts, &vals, mode, 560, 520, 1, 2);
         looks_like_svg(&svg);
         assert_eq!(svg.matches("data:image/png;base64,").count(), 1);
+        let lower = svg.to_ascii_lowercase();
+        assert!(
+            !lower.contains("nan") && !lower.contains("inf"),
+            "non-finite word in the payload"
+        );
         assert!(!svg.contains("<circle"), "particles drawn as circles");
         assert!(svg.contains("field"));
         let vector = scatter_particles("field", &pts, &vals, mode, 560, 520, 1);
@@ -1005,8 +1036,25 @@ mod tests {
             vector.len()
         );
         // The PNG decodes to the supersampled size and has painted (opaque) pixels.
-        let b64 = svg.split("base64,").nth(1).unwrap().split('"').next().unwrap();
+        let b64: String = svg
+            .split("base64,")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .chars()
+            .filter(|c| *c != '\n')
+            .collect();
         assert_eq!(b64.len() % 4, 0);
+        // The line breaks are only inserted, never replace a character.
+        assert_eq!(
+            break_non_finite_words("xNaNaNinfINF").replace('\n', ""),
+            "xNaNaNinfINF"
+        );
+        assert!(!break_non_finite_words("xNaNaNinfINF")
+            .to_ascii_lowercase()
+            .contains("nan"));
         // Empty input: no image, "no data".
         let empty = raster_particles("e", &[], &[], ColourMode::Categorical, 300, 200, 1, 2);
         looks_like_svg(&empty);

@@ -94,7 +94,7 @@ fn speed_800() -> Speed {
              edges can act on the crater",
             hw * 1e3,
             (BAR_RADIUS + C_L * end) * 1e3,
-            end * 1e6
+            fmt_num(end * 1e6)
         ),
     }
 }
@@ -887,10 +887,13 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
          - **Contact:** continuum (the paper's). **Bulk viscosity:** on, \
          q = rho (0.5 c h |div v| + 1.0 h^2 (div v)^2) in compression (its heat is in the \
          internal energy, so the budget closes).\n\
-         - **Hourglass control:** the 800 m/s tensor case is run also with \
-         `SolverConfig.hourglass = Some({HOURGLASS_ALPHA})` (alpha = {HOURGLASS_ALPHA}).\n\
+         - **Hourglass control:** the 800 m/s tensor case is run also with the scene option \
+         `[stabilisation] hourglass = {HOURGLASS_ALPHA}` (`SolverConfig::hourglass`, \
+         alpha = {HOURGLASS_ALPHA}).\n\
          - **Substrate thickness:** round(64 um / dx) rows (64 um at dx = 4, 2 um; 60.8 um at \
-         7.6 um; 60.8 um at 15.2 um).\n\
+         7.6 um; 60.8 um at 15.2 um). **Plate lattice:** its columns continue the bar's \
+         (an even number of cells for even N, odd for odd N), so bar and plate form one square \
+         lattice with no half-spacing offset along the interface.\n\
          - **Energy-budget error:** |E(t) - E(0)| / KE(0) with E = kinetic + internal \
          (viscous heat and hourglass energy included), at every output.\n"
     );
@@ -1389,14 +1392,14 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
             let rad = marker_radius(800, h.job.dx() * 1e6, 560, 520);
             let mode = ColourMode::Continuous { min: lo, max: hi };
             let ti = format!("800 m/s, t = {} us, pressure (GPa)", fmt_num(a.t * 1e6));
-            let pa = particles_fig(&ti, &a.xy, &a.pressure, mode, 560, 520, rad);
-            let pb = particles_fig(&ti, &b.xy, &b.pressure, mode, 560, 520, rad);
+            let pa = particles_fig_coarse(&ti, &a.xy, &a.pressure, mode, 560, 520, rad);
+            let pb = particles_fig_coarse(&ti, &b.xy, &b.pressure, mode, 560, 520, rad);
             let tb = format!(
                 "800 m/s, t = {} us, body (0 = bar, 1 = substrate)",
                 fmt_num(a.t * 1e6)
             );
-            let ea = particles_fig(&tb, &a.xy, &a.body, ColourMode::Categorical, 560, 520, rad);
-            let eb = particles_fig(&tb, &b.xy, &b.body, ColourMode::Categorical, 560, 520, rad);
+            let ea = particles_fig_coarse(&tb, &a.xy, &a.body, ColourMode::Categorical, 560, 520, rad);
+            let eb = particles_fig_coarse(&tb, &b.xy, &b.body, ColourMode::Categorical, 560, 520, rad);
             let svg = plot::panels(
                 &format!("800 m/s tensor: without (left) and with (right) hourglass control, alpha = {HOURGLASS_ALPHA}"),
                 &[
@@ -1670,6 +1673,22 @@ fn marker_radius(speed: u32, dx_um: f64, w: u32, h: u32) -> u32 {
 /// Supersampling of the particle rasters (pixels per SVG pixel along each axis).
 const RASTER_SUPERSAMPLE: u32 = 2;
 
+/// [`particles_fig`] without supersampling, for the four-panel hourglass figure: its pressure
+/// panels are particle-scale noise, which compresses poorly (about 330 kB supersampled, about a
+/// quarter of that without); one pixel per SVG pixel still resolves the 2.6 px particle
+/// spacing at dx = 2 um.
+fn particles_fig_coarse(
+    title: &str,
+    xy: &[(f64, f64)],
+    values: &[f64],
+    mode: ColourMode,
+    w: u32,
+    h: u32,
+    radius: u32,
+) -> String {
+    plot::raster_particles(title, xy, values, mode, w, h, radius, 1)
+}
+
 /// A particle figure: particles painted into a PNG embedded in the SVG (a vector circle per
 /// particle made the 800 m/s figures 3 MB).
 fn particles_fig(
@@ -1769,8 +1788,9 @@ fn three_d_section(
          fpm, the same viscosity and CFL as in 2D; cases \
          `cases/cylinder-impact-<speed>-3d-<smoothing>.toml`. Resolutions: 800 m/s N = {:?}, \
          200 m/s N = {:?} (dx = 76 um / N); plain SPH (`none`, scalar h) at 800 m/s and the \
-         width study at 200 m/s at the coarsest. Figures are the mid-plane slice: the lattice layer nearest to y = 0 \
-         (|y - y_c| < dx/2).\n\n\
+         width study at 200 m/s at the coarsest. Figures are the mid-plane slice: the particles \
+         that started in the lattice layer nearest to y = 0 (a material slice, y_0 = 0 for odd \
+         N, dx/2 for even N), drawn at their current (x, z).\n\n\
          **Substrate width.** 800 m/s: the longitudinal wave (c_L = {C_L} m/s) leaving the \
          impact zone at 38 um covers {} um by the figure time 0.03 us, so it has not reached \
          the edges ({} um < {} um); reflected and back it returns to the crater after \
