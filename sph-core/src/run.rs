@@ -17,6 +17,8 @@ pub fn solver_config(scene: &Scene) -> SolverConfig {
         viscosity: scene.viscosity,
         contact: scene.contact,
         hourglass: scene.hourglass,
+        neighbour_skin: scene.discretisation.neighbour_skin,
+        isolated: scene.time.isolated,
         ..Default::default()
     }
 }

@@ -37,6 +37,7 @@ use crate::operator::{Correction, OperatorConfig};
 use crate::particles::Particles;
 use crate::smoothing::{AnisotropyLimiter, SmoothingModel};
 pub use crate::solver::{ContactMode, EnergyUpdate, Viscosity};
+use crate::solver::{IsolatedParticles, SolverConfig};
 
 // ---------------------------------------------------------------------------------------------
 // Errors
@@ -165,6 +166,10 @@ pub struct Discretisation {
     /// `rcond_threshold` (optional, default `1e-4`): reciprocal condition number below which
     /// a particle's correction falls back; in `(0, 1)`.
     pub rcond_threshold: f64,
+    /// `neighbour_skin` (optional, default 0.15): relative enlargement of the supports for
+    /// the neighbour candidate search (`SolverConfig::neighbour_skin`); in `[0, 1]`, 0 =
+    /// search every step. Results do not depend on it.
+    pub neighbour_skin: f64,
 }
 
 /// `[time]`.
@@ -183,6 +188,9 @@ pub struct TimeControl {
     pub output_every: Option<f64>,
     /// `energy_update` (optional, default `"compatible"`).
     pub energy_update: EnergyUpdate,
+    /// `isolated` (optional, default `"stop"`): what a particle that loses all its
+    /// neighbours does: `"stop"` the run, or fly on `"ballistic"` (counted).
+    pub isolated: IsolatedParticles,
 }
 
 // `time.energy_update`, `[viscosity]` and `[contact] mode` use the solver's types:
@@ -384,6 +392,7 @@ struct RawDiscretisation {
     limiter: Option<AnisotropyLimiter>,
     correction: Correction,
     rcond_threshold: Option<f64>,
+    neighbour_skin: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -395,6 +404,7 @@ struct RawTime {
     output_times: Option<Vec<f64>>,
     output_every: Option<f64>,
     energy_update: Option<EnergyUpdate>,
+    isolated: Option<IsolatedParticles>,
 }
 
 #[derive(Deserialize)]
@@ -837,6 +847,7 @@ impl Ctx<'_> {
             rcond_threshold: d
                 .rcond_threshold
                 .unwrap_or(OperatorConfig::default().rcond_threshold),
+            neighbour_skin: d.neighbour_skin.unwrap_or(SolverConfig::default().neighbour_skin),
         };
 
         let t = raw.time;
@@ -855,6 +866,7 @@ impl Ctx<'_> {
             output_times,
             output_every: t.output_every,
             energy_update: t.energy_update.unwrap_or_default(),
+            isolated: t.isolated.unwrap_or_default(),
         };
 
         let mut materials = Vec::with_capacity(raw.materials.len());
@@ -1325,6 +1337,12 @@ impl Scene {
             return Err(e(
                 "discretisation.rcond_threshold",
                 format!("must lie in (0, 1), got {}", d.rcond_threshold),
+            ));
+        }
+        if !(d.neighbour_skin.is_finite() && (0.0..=1.0).contains(&d.neighbour_skin)) {
+            return Err(e(
+                "discretisation.neighbour_skin",
+                format!("must lie in [0, 1], got {}", d.neighbour_skin),
             ));
         }
 
@@ -2003,6 +2021,29 @@ normal = [0.0, 2.0]
         assert_eq!(bad.validate().unwrap_err().field, "stabilisation.hourglass");
     }
 
+    /// `neighbour_skin` and `isolated` default to the solver's defaults, are read as given
+    /// and reach the solver configuration; a wrong `isolated` value names its field.
+    #[test]
+    fn neighbour_skin_and_isolated_options() {
+        let base = parse(BASE).unwrap();
+        let cfg = crate::run::solver_config(&base);
+        assert_eq!(cfg.neighbour_skin, SolverConfig::default().neighbour_skin);
+        assert_eq!(cfg.isolated, IsolatedParticles::Stop);
+        let s = parse(&edit(
+            "correction = \"fpm\"",
+            "correction = \"fpm\"\nneighbour_skin = 0.0",
+        ))
+        .unwrap();
+        assert_eq!(crate::run::solver_config(&s).neighbour_skin, 0.0);
+        let s = parse(&edit("end = 1.0", "end = 1.0\nisolated = \"ballistic\"")).unwrap();
+        assert_eq!(
+            crate::run::solver_config(&s).isolated,
+            IsolatedParticles::Ballistic
+        );
+        let e = parse(&edit("end = 1.0", "end = 1.0\nisolated = \"fly\"")).unwrap_err();
+        assert!(e.field.contains("isolated"), "{e}");
+    }
+
     #[test]
     fn display_format() {
         let e = parse(&edit("dx = 1.0", "dx = -1.0")).unwrap_err();
@@ -2191,6 +2232,18 @@ normal = [0.0, 2.0]
                 "correction = \"fpm\"\nrcond_threshold = 2.0",
                 "discretisation.rcond_threshold",
                 "(0, 1)",
+            ),
+            (
+                "correction = \"fpm\"",
+                "correction = \"fpm\"\nneighbour_skin = -0.1",
+                "discretisation.neighbour_skin",
+                "[0, 1]",
+            ),
+            (
+                "correction = \"fpm\"",
+                "correction = \"fpm\"\nneighbour_skin = 2.0",
+                "discretisation.neighbour_skin",
+                "[0, 1]",
             ),
             (
                 "body = \"substrate\"",
