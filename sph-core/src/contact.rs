@@ -15,8 +15,12 @@
 //!
 //! The integrator books the work of these forces (`(dt/2) v_bar . F` per half kick) as
 //! boundary work, so `kinetic + internal - boundary work` stays exact to round-off; the
-//! penalty's stored potential energy is reported separately (`Diagnostics::penalty_energy`),
-//! and `kinetic + internal + penalty energy` is conserved to O(dt^2).
+//! penalty's stored potential energy is reported separately (`Diagnostics::penalty_energy`).
+//! `kinetic + internal + penalty energy` is conserved to O(dt^2) only while each particle's
+//! `l` and `c` stay fixed: they follow the current density and sound speed, so the penalty
+//! is not a conservative potential of the positions alone. The `stability` check measures a
+//! drift of up to 7.7 % of the initial kinetic energy for steel on a 1000x softer block in
+//! separable contact (a penalty built on reference spacing and modulus would remove it).
 
 use crate::domain::Domain;
 use crate::linalg::Vect;
