@@ -881,6 +881,21 @@ fn pass_str(b: bool) -> String {
     if b { "PASS" } else { "**FAIL**" }.to_owned()
 }
 
+/// A run's name in report lists: case (and speed), dimension, variant, smoothing, viscosity.
+fn run_label(spec: &RunSpec) -> String {
+    format!(
+        "{}{} {}D {} {} viscosity {}",
+        spec.case.name(),
+        spec.case
+            .speed()
+            .map_or_else(String::new, |v| format!(" {} m/s", fmt_num(v))),
+        spec.dim,
+        spec.variant.name(),
+        smoothing_name(spec.smoothing),
+        if spec.viscosity { "on" } else { "off" },
+    )
+}
+
 /// A measurement of a run; `failed` only if the run took no step at all.
 fn run_failed_cell(r: &RunResult, x: f64) -> Cell {
     match &r.error {
@@ -1291,17 +1306,8 @@ fn build_report(
             }
             (!what.is_empty()).then(|| {
                 format!(
-                    "- {}{} {}D {} {} viscosity {}: {}; {} particle-steps fell back to a weaker \
-                     correction{}",
-                    r.spec.case.name(),
-                    r.spec
-                        .case
-                        .speed()
-                        .map_or_else(String::new, |v| format!(" {} m/s", fmt_num(v))),
-                    r.spec.dim,
-                    r.spec.variant.name(),
-                    smoothing_name(r.spec.smoothing),
-                    if r.spec.viscosity { "on" } else { "off" },
+                    "- {}: {}; {} particle-steps fell back to a weaker correction{}",
+                    run_label(&r.spec),
                     what.join(", "),
                     r.fallbacks,
                     if r.ok() {
@@ -1324,21 +1330,7 @@ fn build_report(
     let isolated: Vec<String> = runs
         .iter()
         .filter(|r| r.isolated > 0)
-        .map(|r| {
-            format!(
-                "- {}{} {}D {} {} viscosity {}: {} particle(s)",
-                r.spec.case.name(),
-                r.spec
-                    .case
-                    .speed()
-                    .map_or_else(String::new, |v| format!(" {} m/s", fmt_num(v))),
-                r.spec.dim,
-                r.spec.variant.name(),
-                smoothing_name(r.spec.smoothing),
-                if r.spec.viscosity { "on" } else { "off" },
-                r.isolated
-            )
-        })
+        .map(|r| format!("- {}: {} particle(s)", run_label(&r.spec), r.isolated))
         .collect();
     let _ = writeln!(
         md,
@@ -1363,16 +1355,8 @@ fn build_report(
         for r in &failed_runs {
             let _ = writeln!(
                 md,
-                "- {}{} {}D {} {} viscosity {}, {} of {} steps: {}",
-                r.spec.case.name(),
-                r.spec
-                    .case
-                    .speed()
-                    .map_or_else(String::new, |v| format!(" {} m/s", fmt_num(v))),
-                r.spec.dim,
-                r.spec.variant.name(),
-                smoothing_name(r.spec.smoothing),
-                if r.spec.viscosity { "on" } else { "off" },
+                "- {}, {} of {} steps: {}",
+                run_label(&r.spec),
                 r.steps,
                 r.spec.steps,
                 r.error.as_deref().unwrap_or("")
