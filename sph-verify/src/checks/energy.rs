@@ -69,6 +69,8 @@ pub const MIN_EXPLICIT_ORDER: f64 = 0.8;
 
 /// Lattice spacing of the runs (m).
 const DX: f64 = 1e-3;
+/// Relative excess of the kinetic over the initial total energy that marks a run unstable.
+const UNSTABLE_EXCESS: f64 = 1e-3;
 /// Smoothing length in spacings.
 const ETA: f64 = 1.3;
 /// Bulk viscosity of the runs with viscosity.
@@ -390,6 +392,10 @@ struct RunResult {
     fallbacks: u64,
     /// Particles that lost all neighbours and flew on (`IsolatedParticles::Ballistic`).
     isolated: u64,
+    /// First step after which the kinetic energy exceeded the initial total energy by more
+    /// than `UNSTABLE_EXCESS` of it: the internal energy has turned negative, so the motion
+    /// draws on a non-physical (unstable) mode. The budget can still balance exactly.
+    unstable_from: Option<u64>,
     wall: f64,
     /// `(t, relative energy error)` after every step.
     history: Vec<(f64, f64)>,
@@ -579,6 +585,7 @@ fn run_one<const D: usize>(spec: &RunSpec) -> RunResult {
         eps_p_max: 0.0,
         fallbacks: 0,
         isolated: 0,
+        unstable_from: None,
         wall: 0.0,
         history: Vec::new(),
         error: None,
@@ -643,6 +650,9 @@ fn run_one<const D: usize>(spec: &RunSpec) -> RunResult {
         res.energy_err_final = e;
         res.energy_change_final = signed;
         res.history.push((d.t, e));
+        if res.unstable_from.is_none() && d.kinetic > (d0.kinetic + d0.internal) * (1.0 + UNSTABLE_EXCESS) {
+            res.unstable_from = Some(s.state.step);
+        }
         let (pm, jm) = momenta(&s, &c);
         res.momentum_err = res.momentum_err.max(norm3(sub3(pm, p0)) / pscale);
         res.angular_err = res.angular_err.max(norm3(sub3(jm, j0)) / jscale);
@@ -932,6 +942,10 @@ fn build_report(
     rep.metric(
         "isolated_events_total",
         runs.iter().map(|r| r.isolated).sum::<u64>() as f64,
+    );
+    rep.metric(
+        "runs_unstable",
+        runs.iter().filter(|r| r.unstable_from.is_some()).count() as f64,
     );
     let solver_id_max = max_of(ok_runs.iter().map(|r| r.identity_err));
     rep.metric("solver_identity_err_max", solver_id_max);
@@ -1345,6 +1359,34 @@ fn build_report(
             format!("Runs with isolated particles:\n\n{}", isolated.join("\n"))
         }
     );
+    let unstable: Vec<String> = runs
+        .iter()
+        .filter_map(|r| {
+            r.unstable_from.map(|k| {
+                format!(
+                    "- {}: from step {k}; then energy error {}, {} of {} steps",
+                    run_label(&r.spec),
+                    fmt_num(r.energy_err),
+                    r.steps,
+                    r.spec.steps
+                )
+            })
+        })
+        .collect();
+    let _ = writeln!(
+        md,
+        "\n**Unstable runs.** A run is marked unstable from the first step at which its kinetic \
+         energy exceeds the initial total energy by more than {} of it: its internal energy has \
+         turned negative, so the motion feeds on a non-physical mode (the budget may still \
+         balance to round-off relative to the grown energies). The targets are not relaxed for \
+         them. {}",
+        fmt_num(UNSTABLE_EXCESS),
+        if unstable.is_empty() {
+            "No run was unstable.".to_owned()
+        } else {
+            format!("Unstable runs:\n\n{}", unstable.join("\n"))
+        }
+    );
     if !failed_runs.is_empty() {
         let _ = writeln!(
             md,
@@ -1589,6 +1631,7 @@ fn tables(ident: &[IdentityRow], runs: &[RunResult], drift: &[DriftRow]) -> Vec<
             "identity_err",
             "fallbacks_total",
             "isolated_events",
+            "unstable_from_step",
             "error",
         ],
     );
@@ -1614,6 +1657,7 @@ fn tables(ident: &[IdentityRow], runs: &[RunResult], drift: &[DriftRow]) -> Vec<
             run_failed_cell(r, r.identity_err),
             r.fallbacks.into(),
             r.isolated.into(),
+            opt_cell(r.unstable_from.map(|k| k as f64)),
             r.error.clone().unwrap_or_default().into(),
         ]);
     }
