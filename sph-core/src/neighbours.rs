@@ -269,6 +269,9 @@ pub struct VerletLists<const D: usize> {
     smax0: Vec<f64>,
     scaled_metric: Vec<Mat<D>>,
     scaled_radius: Vec<f64>,
+    /// Scratch of the validity bound: displacements since the search and `|d_i - c|`.
+    disp: Vec<Vect<D>>,
+    dist: Vec<f64>,
     /// Filter output (see `filter`) and the offsets it gives.
     buf: Vec<u32>,
     cnt: Vec<u32>,
@@ -449,28 +452,30 @@ impl<const D: usize> VerletLists<D> {
     }
 
     /// The validity bound of the stored candidates (see the type's documentation).
-    fn covers(&self, x: &[Vect<D>], metric: &[Mat<D>], radius: &[f64], domain: &Domain<D>) -> bool {
+    fn covers(&mut self, x: &[Vect<D>], metric: &[Mat<D>], radius: &[f64], domain: &Domain<D>) -> bool {
         let n = x.len();
         if !self.valid || self.x0.len() != n || n == 0 {
             return false;
         }
-        let disp = |i: usize| domain.delta(&self.x0[i], &x[i]);
+        // Displacements since the search, once per particle (kept for the passes below).
+        let x0 = &self.x0;
+        self.disp.clear();
+        self.disp
+            .par_extend((0..n).into_par_iter().map(|i| domain.delta(&x0[i], &x[i])));
         let inf = Vect::<D>::repeat(f64::INFINITY);
-        let (lo, hi) = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let d = disp(i);
-                (d, d)
-            })
+        let (lo, hi) = self
+            .disp
+            .par_iter()
+            .map(|d| (*d, *d))
             .reduce(|| (inf, -inf), |a, b| (a.0.inf(&b.0), a.1.sup(&b.1)));
         if !lo.iter().chain(hi.iter()).all(|v| v.is_finite()) {
             return false;
         }
         let c = (lo + hi) * 0.5;
-        let dmax = (0..n)
-            .into_par_iter()
-            .map(|i| (disp(i) - c).norm())
-            .reduce(|| 0.0, f64::max);
+        // `|d_i - c|`, used for `dmax` and again in the per-particle bound.
+        self.dist.clear();
+        self.dist.par_extend(self.disp.par_iter().map(|d| (d - c).norm()));
+        let dmax = self.dist.par_iter().copied().reduce(|| 0.0, f64::max);
         let rmax = radius.par_iter().copied().reduce(|| 0.0, f64::max);
         for (lo, hi) in domain.periodic.iter().flatten() {
             // Keeps the nearest images of the current and stored separations consistent.
@@ -479,12 +484,12 @@ impl<const D: usize> VerletLists<D> {
             }
         }
         let limit = 2.0 * (1.0 + self.skin) * SKIN_SAFETY;
+        let (m0, smax0, dist) = (&self.metric0, &self.smax0, &self.dist);
         (0..n).into_par_iter().all(|i| {
-            let Some(lam) = lambda_max_bound(&self.metric0[i], &metric[i]) else {
+            let Some(lam) = lambda_max_bound(&m0[i], &metric[i]) else {
                 return false;
             };
-            let delta = (disp(i) - c).norm() + dmax;
-            2.0 * lam.sqrt() + self.smax0[i] * delta < limit
+            2.0 * lam.sqrt() + smax0[i] * (dist[i] + dmax) < limit
         })
     }
 }
