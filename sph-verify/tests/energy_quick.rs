@@ -76,9 +76,13 @@ fn energy_quick_passes_and_matches_snapshot() {
             let key = format!("{v}_{k}");
             snap.insert(format!("{key}_below_{tol:e}"), json!(m(&key) <= tol));
         }
-        let key = format!("{v}_runs_failed");
-        snap.insert(key.clone(), json!(m(&key) as u64));
+        for what in ["runs_failed", "runs_unstable"] {
+            let key = format!("{v}_{what}");
+            snap.insert(key.clone(), json!(m(&key) as u64));
+        }
     }
+    // Stability is a target for the paper's operator.
+    assert_eq!(m("fpm_runs_unstable"), 0.0);
     snap.insert(
         "none_angular_momentum_err_max_exponent".into(),
         exponent(m("none_angular_momentum_err_max")),
