@@ -74,6 +74,10 @@ pub const MIN_EXPLICIT_ORDER: f64 = 0.8;
 const DX: f64 = 1e-3;
 /// Relative excess of the kinetic over the initial total energy that marks a run unstable.
 const UNSTABLE_EXCESS: f64 = 1e-3;
+/// The Courant number of the runs (the solver's default).
+const DEFAULT_CFL: f64 = 0.3;
+/// Hourglass-control coefficient of the diagnosis reruns (as in the impact checks).
+const DIAGNOSIS_HOURGLASS: f64 = 0.1;
 /// Smoothing length in spacings.
 const ETA: f64 = 1.3;
 /// Bulk viscosity of the runs with viscosity.
@@ -372,6 +376,10 @@ struct RunSpec {
     projectile: [usize; 3],
     steps: usize,
     fixed_dt: Option<f64>,
+    /// Courant number (`SolverConfig::cfl`; the default except in the diagnosis reruns).
+    cfl: f64,
+    /// Hourglass control `alpha` (off except in the diagnosis reruns).
+    hourglass: Option<f64>,
 }
 
 /// What one run measured.
@@ -516,6 +524,8 @@ fn solver_config(spec: &RunSpec) -> SolverConfig {
             ..Default::default()
         },
         fixed_dt: spec.fixed_dt,
+        cfl: spec.cfl,
+        hourglass: spec.hourglass,
         energy_update: spec.update,
         viscosity: spec.viscosity.then_some(VISCOSITY),
         // A particle knocked out of its neighbourhood (spall of the weaker variants at
@@ -722,6 +732,8 @@ fn run_specs(plan: &Plan) -> Vec<RunSpec> {
         projectile,
         steps,
         fixed_dt: None,
+        cfl: DEFAULT_CFL,
+        hourglass: None,
     };
     let smoothings = [SmoothingModel::ConstantScalar, SmoothingModel::Tensor];
     let fastest = plan.speeds.iter().copied().fold(0.0, f64::max);
@@ -795,6 +807,8 @@ fn drift_base(plan: &Plan) -> Result<(RunSpec, f64), CheckError> {
         projectile: [0; 3],
         steps,
         fixed_dt: None,
+        cfl: DEFAULT_CFL,
+        hourglass: None,
     };
     let s = build_solver::<2>(&spec).map_err(CheckError::Solver)?;
     Ok((spec, s.time_step()))
@@ -870,6 +884,21 @@ impl Check for Energy {
             runs.push(run_dispatch(spec));
             pb.inc(1);
         }
+        // Diagnosis of the unstable runs: the same run at half the Courant number (twice the
+        // steps: about the same end time) and with hourglass control.
+        let mut diag = Vec::new();
+        for (k, r) in runs.iter().enumerate() {
+            if r.unstable_from.is_none() {
+                continue;
+            }
+            for (what, spec) in diagnosis_specs(&r.spec) {
+                diag.push(Diagnosis {
+                    of: k,
+                    what,
+                    run: run_dispatch(&spec),
+                });
+            }
+        }
 
         // Part 3.
         let mut drift = Vec::new();
@@ -898,7 +927,7 @@ impl Check for Energy {
             drift.extend(rows);
         }
         pb.finish_and_clear();
-        build_report(ctx.tier, &plan, &ident, &runs, &drift)
+        build_report(ctx.tier, &plan, &ident, &runs, &diag, &drift)
     }
 }
 
@@ -933,6 +962,80 @@ fn run_label(spec: &RunSpec) -> String {
     )
 }
 
+/// A rerun of an unstable run with one change, to tell what its instability needs.
+struct Diagnosis {
+    /// Index of the unstable run in part 2.
+    of: usize,
+    /// The change.
+    what: &'static str,
+    run: RunResult,
+}
+
+/// The diagnosis reruns of an unstable run: half the Courant number with twice the steps
+/// (about the same end time), and the default Courant number with hourglass control.
+fn diagnosis_specs(spec: &RunSpec) -> Vec<(&'static str, RunSpec)> {
+    vec![
+        (
+            "cfl / 2, 2x steps",
+            RunSpec {
+                cfl: spec.cfl / 2.0,
+                steps: 2 * spec.steps,
+                ..spec.clone()
+            },
+        ),
+        (
+            "hourglass control",
+            RunSpec {
+                hourglass: Some(DIAGNOSIS_HOURGLASS),
+                ..spec.clone()
+            },
+        ),
+    ]
+}
+
+/// The diagnosis reruns as a table.
+fn diagnosis_table(runs: &[RunResult], diag: &[Diagnosis]) -> Table {
+    let mut t = Table::new(
+        "diagnosis",
+        &[
+            "run",
+            "rerun_with",
+            "cfl",
+            "hourglass",
+            "steps",
+            "end_time",
+            "unstable_from_step",
+            "energy_err",
+            "energy_err_whole_run",
+            "momentum_err",
+            "angular_err",
+            "fallbacks_total",
+            "isolated_events",
+            "error",
+        ],
+    );
+    for d in diag {
+        let r = &d.run;
+        t.push(vec![
+            run_label(&runs[d.of].spec).into(),
+            d.what.into(),
+            r.spec.cfl.into(),
+            opt_cell(r.spec.hourglass),
+            r.steps.into(),
+            r.end_time.into(),
+            opt_cell(r.unstable_from.map(|k| k as f64)),
+            run_failed_cell(r, r.energy_err),
+            run_failed_cell(r, r.energy_err_run),
+            run_failed_cell(r, r.momentum_err),
+            run_failed_cell(r, r.angular_err),
+            r.fallbacks.into(),
+            r.isolated.into(),
+            r.error.clone().unwrap_or_default().into(),
+        ]);
+    }
+    t
+}
+
 /// A measurement of a run; `failed` only if the run took no step at all.
 fn run_failed_cell(r: &RunResult, x: f64) -> Cell {
     match &r.error {
@@ -946,6 +1049,7 @@ fn build_report(
     plan: &Plan,
     ident: &[IdentityRow],
     runs: &[RunResult],
+    diag: &[Diagnosis],
     drift: &[DriftRow],
 ) -> Result<CheckReport, CheckError> {
     let mut rep = CheckReport::new("energy", tier);
@@ -953,6 +1057,16 @@ fn build_report(
     for t in tables(ident, runs, drift) {
         rep.table(t);
     }
+    if !diag.is_empty() {
+        rep.table(diagnosis_table(runs, diag));
+    }
+    rep.metric("diagnosis_runs", diag.len() as f64);
+    rep.metric(
+        "diagnosis_runs_stable",
+        diag.iter()
+            .filter(|d| d.run.ok() && d.run.unstable_from.is_none())
+            .count() as f64,
+    );
 
     // ---- metrics and targets
     let id_max = max_of(ident.iter().map(|r| r.err));
@@ -1501,6 +1615,78 @@ fn build_report(
             format!("Unstable runs:\n\n{}", unstable.join("\n"))
         }
     );
+    if !diag.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n**Diagnosis of the unstable runs.** Each unstable run is repeated with one change: \
+             half the Courant number ({} instead of {}) with twice the steps, so about the same \
+             end time; and the default Courant number with hourglass control (`alpha = {}`, \
+             `sph_core::hourglass`; its energy is part of the internal energy, so the budget \
+             still closes). Reported, not judged (`diagnosis.csv`).\n",
+            fmt_num(DEFAULT_CFL / 2.0),
+            fmt_num(DEFAULT_CFL),
+            fmt_num(DIAGNOSIS_HOURGLASS),
+        );
+        let rows: Vec<Vec<String>> = diag
+            .iter()
+            .map(|d| {
+                let r = &d.run;
+                vec![
+                    run_label(&runs[d.of].spec),
+                    d.what.to_owned(),
+                    match (r.unstable_from, &r.error) {
+                        (Some(k), _) => format!("no: unstable from step {k}"),
+                        (None, Some(e)) => format!("stopped: {e}"),
+                        (None, None) => "yes".to_owned(),
+                    },
+                    format!("{} of {}", r.steps, r.spec.steps),
+                    fmt_num(r.end_time),
+                    fmt_num(r.energy_err),
+                    fmt_num(r.momentum_err),
+                    fmt_num(r.angular_err),
+                    r.fallbacks.to_string(),
+                ]
+            })
+            .collect();
+        md.push_str(&md_table(
+            &[
+                "run",
+                "rerun with",
+                "stable",
+                "steps",
+                "end time (s)",
+                "energy_err",
+                "momentum_err",
+                "angular_err",
+                "fallbacks",
+            ],
+            &rows,
+        ));
+    }
+    if !diag.is_empty() {
+        let count = |what: &str| -> (usize, usize) {
+            let of: Vec<&Diagnosis> = diag.iter().filter(|d| d.what == what).collect();
+            let stable = of
+                .iter()
+                .filter(|d| d.run.ok() && d.run.unstable_from.is_none())
+                .count();
+            (stable, of.len())
+        };
+        let (hs, hn) = count("hourglass control");
+        let (cs, cn) = count("cfl / 2, 2x steps");
+        let _ = writeln!(
+            md,
+            "\nStable reruns: with hourglass control {hs} of {hn}, at half the Courant number {cs} \
+             of {cn}.{}",
+            if hs == hn && cs < cn {
+                " Hourglass control removes the instability where a smaller time step does not: \
+                 it grows in the modes the hourglass control penalises (the operator's \
+                 zero-energy modes, DESIGN §6), not from the time step alone."
+            } else {
+                ""
+            }
+        );
+    }
     if !failed_runs.is_empty() {
         let _ = writeln!(
             md,
