@@ -81,8 +81,12 @@ fn energy_quick_passes_and_matches_snapshot() {
             snap.insert(key.clone(), json!(m(&key) as u64));
         }
     }
-    // Stability is a target for the paper's operator.
+    // Stability is a target for the paper's operator; at this tier no run is unstable, so the
+    // stable windows are whole runs.
     assert_eq!(m("fpm_runs_unstable"), 0.0);
+    assert_eq!(m("runs_stopped_after_unstable"), 0.0);
+    assert!(m("energy_drift_max_whole_runs") <= ENERGY_TOL);
+    assert!(m("energy_err_held_max") <= ENERGY_TOL);
     snap.insert(
         "none_angular_momentum_err_max_exponent".into(),
         exponent(m("none_angular_momentum_err_max")),

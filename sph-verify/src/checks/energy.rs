@@ -36,7 +36,7 @@
 //! variants; angular momentum only for `fpm` and `gradient-only` (`none` is not linearly
 //! consistent, so its forces carry a net torque: reported, not required). A run whose kinetic
 //! energy exceeds `E_0 (1 + UNSTABLE_EXCESS)` is unstable from that step: its conservation
-//! errors are judged over the steps before (whole-run maxima reported beside them); stability
+//! errors are judged up to that step (whole-run maxima reported beside them); stability
 //! is required of `fpm` and reported for the comparison variants.
 
 use std::fmt::Write as _;
@@ -78,6 +78,9 @@ const UNSTABLE_EXCESS: f64 = 1e-3;
 const DEFAULT_CFL: f64 = 0.3;
 /// Hourglass-control coefficient of the diagnosis reruns (as in the impact checks).
 const DIAGNOSIS_HOURGLASS: f64 = 0.1;
+/// The diagnosis reruns: half the Courant number with twice the steps; hourglass control.
+const DIAG_HALF_CFL: &str = "cfl / 2, 2x steps";
+const DIAG_HOURGLASS: &str = "hourglass control";
 /// Smoothing length in spacings.
 const ETA: f64 = 1.3;
 /// Bulk viscosity of the runs with viscosity.
@@ -390,13 +393,17 @@ struct RunResult {
     steps: u64,
     end_time: f64,
     /// Judged maxima (`energy_err`, `momentum_err`, `angular_err`) are taken over the stable
-    /// window: every step of a stable run, the steps before `unstable_from` of an unstable one.
+    /// window: every step of a stable run, the steps up to `unstable_from` of an unstable one.
     energy_err: f64,
     /// Whole-run maximum of the energy error (equal to `energy_err` for a stable run).
     energy_err_run: f64,
     /// Whole-run maximum of `|E_n - E_0|` relative to the largest energy magnitude the run has
     /// held so far, `max_(m <= n) (K_m + |U_m| + |W_m|)`: the scale of round-off in the sum.
     energy_err_held: f64,
+    /// `max_n (K_n + |U_n| + |W_n|) / E_0`: how far the energies grew (1 for a stable run
+    /// without internal energy of both signs); `energy_err_held` loses sensitivity by this
+    /// factor.
+    energy_growth: f64,
     energy_err_final: f64,
     /// Signed `(E_end - E_0) / E_0`.
     energy_change_final: f64,
@@ -413,8 +420,9 @@ struct RunResult {
     fallbacks: u64,
     /// Particles that lost all neighbours and flew on (`IsolatedParticles::Ballistic`).
     isolated: u64,
-    /// First step after which the kinetic energy exceeded the initial total energy by more
-    /// than `UNSTABLE_EXCESS` of it: the internal energy has turned negative, so the motion
+    /// First step at which the kinetic energy exceeded the initial total energy by more
+    /// than `UNSTABLE_EXCESS` of it (the last step of the stable window): the internal energy
+    /// has turned negative, so the motion
     /// draws on a non-physical (unstable) mode. The budget can still balance exactly.
     unstable_from: Option<u64>,
     wall: f64,
@@ -601,6 +609,7 @@ fn run_one<const D: usize>(spec: &RunSpec) -> RunResult {
         energy_err: 0.0,
         energy_err_run: 0.0,
         energy_err_held: 0.0,
+        energy_growth: 1.0,
         energy_err_final: 0.0,
         energy_change_final: 0.0,
         predicted_change: None,
@@ -680,22 +689,26 @@ fn run_one<const D: usize>(spec: &RunSpec) -> RunResult {
         res.energy_err_final = e;
         res.energy_change_final = signed;
         res.history.push((d.t, e));
-        if res.unstable_from.is_none() && d.kinetic > (d0.kinetic + d0.internal) * (1.0 + UNSTABLE_EXCESS) {
-            res.unstable_from = Some(s.state.step);
-        }
         let (pm, jm) = momenta(&s, &c);
         let (em, ej) = (norm3(sub3(pm, p0)) / pscale, norm3(sub3(jm, j0)) / jscale);
         res.momentum_err_run = res.momentum_err_run.max(em);
         res.angular_err_run = res.angular_err_run.max(ej);
-        // The conservation targets judge the stable window (see `RunResult::energy_err`).
+        // The conservation targets judge the stable window (see `RunResult::energy_err`),
+        // which includes the onset step itself: a jump in energy cannot hide as an onset.
         if res.unstable_from.is_none() {
             res.energy_err = res.energy_err.max(e);
             res.momentum_err = res.momentum_err.max(em);
             res.angular_err = res.angular_err.max(ej);
+            // Only where energy is conserved does a kinetic-energy excess mean instability
+            // (the explicit update drifts by construction).
+            if !explicit && d.kinetic > (d0.kinetic + d0.internal) * (1.0 + UNSTABLE_EXCESS) {
+                res.unstable_from = Some(s.state.step);
+            }
         }
         res.identity_err = res.identity_err.max(solver_identity(&s));
         res.eps_p_max = d.eps_p_max;
     }
+    res.energy_growth = held / e_ref;
     if explicit {
         res.predicted_change = Some(predicted / e_ref);
     }
@@ -976,7 +989,7 @@ struct Diagnosis {
 fn diagnosis_specs(spec: &RunSpec) -> Vec<(&'static str, RunSpec)> {
     vec![
         (
-            "cfl / 2, 2x steps",
+            DIAG_HALF_CFL,
             RunSpec {
                 cfl: spec.cfl / 2.0,
                 steps: 2 * spec.steps,
@@ -984,7 +997,7 @@ fn diagnosis_specs(spec: &RunSpec) -> Vec<(&'static str, RunSpec)> {
             },
         ),
         (
-            "hourglass control",
+            DIAG_HOURGLASS,
             RunSpec {
                 hourglass: Some(DIAGNOSIS_HOURGLASS),
                 ..spec.clone()
@@ -1074,7 +1087,8 @@ fn build_report(
     rep.metric("identity_states", ident.len() as f64);
     let force_sum_max = max_of(ident.iter().map(|r| r.force_sum_err));
     rep.metric("force_sum_err_max", force_sum_max);
-    // Conservation is measured over every step a run took (up to its stop, if it stopped).
+    // Conservation is measured over every step a run took (up to its stop, if it stopped; up
+    // to its onset, if it became unstable).
     let ok_runs: Vec<&RunResult> = runs.iter().filter(|r| r.measured()).collect();
     let completed = runs.iter().filter(|r| r.ok()).count();
     // A run that a guard stopped after it had become unstable is counted as unstable (the stop
@@ -1154,6 +1168,8 @@ fn build_report(
         runs: usize,
         failed: usize,
         unstable: usize,
+        stopped_unstable: usize,
+        held: f64,
         fallbacks: u64,
     }
     let mut per_variant = Vec::new();
@@ -1179,6 +1195,11 @@ fn build_report(
                 .iter()
                 .filter(|r| r.spec.variant == v && r.unstable_from.is_some())
                 .count(),
+            stopped_unstable: runs
+                .iter()
+                .filter(|r| r.spec.variant == v && !r.ok() && r.unstable_from.is_some())
+                .count(),
+            held: max_of(rr.iter().map(|r| r.energy_err_held)),
             fallbacks: rr.iter().map(|r| r.fallbacks).sum(),
         };
         rep.metric(format!("{key}_energy_identity_err_max"), s.identity);
@@ -1198,7 +1219,12 @@ fn build_report(
     let drift_of = |u: EnergyUpdate| -> Vec<&DriftRow> { drift.iter().filter(|d| d.update == u).collect() };
     let expl = drift_of(EnergyUpdate::Explicit);
     let comp = drift_of(EnergyUpdate::Compatible);
-    let drift_failed = drift.iter().filter(|d| !d.run.ok()).count();
+    // A drift run that failed or became unstable (fpm: stability is required; only compatible
+    // runs are tested for it) fails the study.
+    let drift_failed = drift
+        .iter()
+        .filter(|d| !d.run.ok() || d.run.unstable_from.is_some())
+        .count();
     let expl_order = expl.last().and_then(|d| d.order);
     if let Some(p) = expl_order {
         rep.metric("explicit_drift_order", p);
@@ -1255,7 +1281,16 @@ fn build_report(
             what: "runs completed (or stopped only after becoming unstable)".into(),
             variants: n.into(),
             criterion: "all".into(),
-            measured: format!("{} of {}", s.runs - s.failed, s.runs),
+            measured: if s.stopped_unstable > 0 {
+                format!(
+                    "{} of {} completed, {} stopped after the onset",
+                    s.runs - s.failed - s.stopped_unstable,
+                    s.runs,
+                    s.stopped_unstable
+                )
+            } else {
+                format!("{} of {}", s.runs - s.failed, s.runs)
+            },
             pass: Some(s.failed == 0),
         });
         // Stability is required of the paper's operator; for the comparison variants it is a
@@ -1282,6 +1317,13 @@ fn build_report(
             criterion: format!("≤ {}", fmt_num(ENERGY_TOL)),
             measured: fmt_num(s.energy),
             pass: Some(s.energy <= ENERGY_TOL),
+        });
+        targets.push(Target {
+            what: "energy error over whole runs, relative to the largest energy held".into(),
+            variants: n.into(),
+            criterion: format!("≤ {}", fmt_num(ENERGY_TOL)),
+            measured: fmt_num(s.held),
+            pass: Some(s.held <= ENERGY_TOL),
         });
         targets.push(Target {
             what: "linear momentum error (stable window)".into(),
@@ -1359,7 +1401,7 @@ fn build_report(
                     String::new()
                 } else {
                     format!(
-                        "; unstable runs (conservation judged before the onset): {}",
+                        "; unstable runs (conservation judged up to the onset): {}",
                         unstable.join(", ")
                     )
                 }
@@ -1449,9 +1491,10 @@ fn build_report(
          `angular_err = max |J(t) - J(0)|_2 / sum m |x(0) - c| |v(0)|`, \
          `J = sum m (x - c) x v` about the *initial* centre of mass `c` (a fixed point; 2D: the \
          z component). For a run that became unstable (below) these three are the maxima \
-         before the onset; `*_whole_run` in runs.csv are over every step, and \
+         up to the onset step; `*_whole_run` in runs.csv are over every step, and \
          `energy_err_held = max_n |E_n - E_0| / max_(m <= n) (K_m + |U_m| + |W_m|)` relates the \
-         error to the largest energy the run has held (the scale of round-off). `eps_p_max`: \
+         error to the largest energy the run has held (the scale of round-off; \
+         `energy_growth` = that largest energy over `E_0`). `eps_p_max`: \
          largest equivalent plastic strain at the end of the run. `wall_seconds`: solver setup \
          plus the steps (not the diagnostics)."
     );
@@ -1574,9 +1617,11 @@ fn build_report(
         .filter_map(|r| {
             r.unstable_from.map(|k| {
                 format!(
-                    "- {}: from step {k} of {} steps taken ({} planned{}); energy error before \
+                    "- {}: from step {k} of {} steps taken ({} planned{}); energy error up to \
                      the onset {}, over the whole run {} (relative to the largest energy held: \
-                     {}); momentum {} / {}, angular momentum {} / {} (before / whole run)",
+                     {}, with energies grown to {} E_0, so this last figure is {} times less \
+                     sensitive); momentum {} / {}, angular momentum {} / {} (up to the onset / \
+                     whole run)",
                     run_label(&r.spec),
                     r.steps,
                     r.spec.steps,
@@ -1586,6 +1631,8 @@ fn build_report(
                     fmt_num(r.energy_err),
                     fmt_num(r.energy_err_run),
                     fmt_num(r.energy_err_held),
+                    fmt_num(r.energy_growth),
+                    fmt_num(r.energy_growth),
                     fmt_num(r.momentum_err),
                     fmt_num(r.momentum_err_run),
                     fmt_num(r.angular_err),
@@ -1602,7 +1649,7 @@ fn build_report(
          balance to round-off, but round-off relative to energies that have grown by orders of \
          magnitude is no longer small relative to `E_0`, and a guard may stop the run once \
          particles fly apart. This check measures conservation, so its energy and momentum \
-         targets judge the *stable window* (the steps before the onset; every step of a stable \
+         targets judge the *stable window* (the steps up to the onset; every step of a stable \
          run); the whole-run maxima and the error relative to the largest energy the run held \
          are listed here and in runs.csv (`energy_err_whole_run`, `energy_err_held`). \
          Stability itself is a target for `fpm` (the paper's operator) and a reported finding \
@@ -1620,9 +1667,10 @@ fn build_report(
             md,
             "\n**Diagnosis of the unstable runs.** Each unstable run is repeated with one change: \
              half the Courant number ({} instead of {}) with twice the steps, so about the same \
-             end time; and the default Courant number with hourglass control (`alpha = {}`, \
-             `sph_core::hourglass`; its energy is part of the internal energy, so the budget \
-             still closes). Reported, not judged (`diagnosis.csv`).\n",
+             planned end time; and the default Courant number with hourglass control \
+             (`alpha = {}`, `sph_core::hourglass`; its energy is part of the internal energy, so \
+             the budget still closes). Energy errors up to the onset of a rerun that is itself \
+             unstable, and over its whole run. Reported, not judged (`diagnosis.csv`).\n",
             fmt_num(DEFAULT_CFL / 2.0),
             fmt_num(DEFAULT_CFL),
             fmt_num(DIAGNOSIS_HOURGLASS),
@@ -1642,6 +1690,7 @@ fn build_report(
                     format!("{} of {}", r.steps, r.spec.steps),
                     fmt_num(r.end_time),
                     fmt_num(r.energy_err),
+                    fmt_num(r.energy_err_run),
                     fmt_num(r.momentum_err),
                     fmt_num(r.angular_err),
                     r.fallbacks.to_string(),
@@ -1655,7 +1704,8 @@ fn build_report(
                 "stable",
                 "steps",
                 "end time (s)",
-                "energy_err",
+                "energy_err (up to onset)",
+                "energy_err (whole run)",
                 "momentum_err",
                 "angular_err",
                 "fallbacks",
@@ -1672,16 +1722,19 @@ fn build_report(
                 .count();
             (stable, of.len())
         };
-        let (hs, hn) = count("hourglass control");
-        let (cs, cn) = count("cfl / 2, 2x steps");
+        let (hs, hn) = count(DIAG_HOURGLASS);
+        let (cs, cn) = count(DIAG_HALF_CFL);
         let _ = writeln!(
             md,
             "\nStable reruns: with hourglass control {hs} of {hn}, at half the Courant number {cs} \
              of {cn}.{}",
-            if hs == hn && cs < cn {
-                " Hourglass control removes the instability where a smaller time step does not: \
-                 it grows in the modes the hourglass control penalises (the operator's \
-                 zero-energy modes, DESIGN §6), not from the time step alone."
+            if hs == hn && cs == 0 {
+                " Hourglass control removes the instability where a smaller time step does not, \
+                 consistent with growth in the modes the hourglass control penalises (the \
+                 operator's zero-energy modes, DESIGN §6) rather than a time-step limit."
+            } else if hs == hn && cs < cn {
+                " Hourglass control removed every instability; halving the Courant number \
+                 removed only some, so a time-step limit alone does not explain them."
             } else {
                 ""
             }
@@ -1690,8 +1743,9 @@ fn build_report(
     if !failed_runs.is_empty() {
         let _ = writeln!(
             md,
-            "\n**Runs that stopped** (a solver guard, DESIGN §6; their errors above are measured \
-             over the steps they took; the `runs completed` target fails for the variant of a \
+            "\n**Runs that stopped** (a solver guard, DESIGN §6; their judged errors are measured \
+             over the steps they took, up to the onset for an unstable run; the `runs completed` \
+             target fails for the variant of a \
              run that stopped while still stable):\n"
         );
         for r in &failed_runs {
@@ -1934,6 +1988,7 @@ fn tables(ident: &[IdentityRow], runs: &[RunResult], drift: &[DriftRow]) -> Vec<
             "unstable_from_step",
             "energy_err_whole_run",
             "energy_err_held",
+            "energy_growth",
             "momentum_err_whole_run",
             "angular_err_whole_run",
             "error",
@@ -1964,6 +2019,7 @@ fn tables(ident: &[IdentityRow], runs: &[RunResult], drift: &[DriftRow]) -> Vec<
             opt_cell(r.unstable_from.map(|k| k as f64)),
             run_failed_cell(r, r.energy_err_run),
             run_failed_cell(r, r.energy_err_held),
+            run_failed_cell(r, r.energy_growth),
             run_failed_cell(r, r.momentum_err_run),
             run_failed_cell(r, r.angular_err_run),
             r.error.clone().unwrap_or_default().into(),
