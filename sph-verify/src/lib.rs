@@ -6,6 +6,7 @@ pub mod check;
 pub mod checks;
 pub mod exact;
 pub mod linear_stability;
+pub mod parallel;
 pub mod plot;
 pub mod progress;
 pub mod report;

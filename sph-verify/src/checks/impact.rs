@@ -661,6 +661,21 @@ fn pass_policy(runs: usize, method_failed: usize, energy_bad: usize, figures_ok:
     runs > 0 && method_failed == 0 && energy_bad == 0 && figures_ok
 }
 
+/// `v<speed> <label> dx=<um>` of each run, comma-separated (the verdict's run lists).
+fn run_list(runs: &[&Outcome]) -> String {
+    runs.iter()
+        .map(|r| {
+            format!(
+                "v{} {} dx={}",
+                r.job.speed.v,
+                r.job.label(),
+                fmt_num(r.job.dx() * 1e6)
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport, CheckError> {
     let mut rep = CheckReport::new("impact", tier);
     let speeds = [speed_800(), speed_200()];
@@ -1618,19 +1633,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
         if baseline_failed.is_empty() {
             String::new()
         } else {
-            format!(
-                " ({})",
-                baseline_failed
-                    .iter()
-                    .map(|r| format!(
-                        "v{} {} dx={}",
-                        r.job.speed.v,
-                        r.job.label(),
-                        fmt_num(r.job.dx() * 1e6)
-                    ))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )
+            format!(" ({})", run_list(&baseline_failed))
         },
         fmt_num(e_max),
         if figures_ok { "written" } else { "missing" },
@@ -1640,16 +1643,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
     let verdict = if !method_failed.is_empty() {
         format!(
             "FAIL: tensor/fpm run(s) failed ({}); {base}",
-            method_failed
-                .iter()
-                .map(|r| format!(
-                    "v{} {} dx={}",
-                    r.job.speed.v,
-                    r.job.label(),
-                    fmt_num(r.job.dx() * 1e6)
-                ))
-                .collect::<Vec<_>>()
-                .join(", ")
+            run_list(&method_failed)
         )
     } else if !e_bad.is_empty() {
         format!(

@@ -33,8 +33,6 @@
 //! shock structure and only reported), energy conserved to [`ENERGY_TOL`].
 
 use std::fmt::Write as _;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 use std::time::Instant;
 
 use sph_core::material::{self, Eos, Material, Strength};
@@ -780,41 +778,17 @@ fn plan(tier: Tier, cases: &[Case]) -> Plan {
 /// wall time is the cost of one core), the most expensive first; results in job order.
 fn run_all(jobs: &[Job], exacts: &[Exact], progress: bool) -> Vec<Outcome> {
     let pb = progress::bar(jobs.len() as u64, "plate_impact_1d", progress);
-    let mut order: Vec<usize> = (0..jobs.len()).collect();
-    order.sort_by_key(|&k| std::cmp::Reverse(jobs[k].n));
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .clamp(1, jobs.len().max(1));
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Outcome>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
-    std::thread::scope(|s| {
-        for _ in 0..workers {
-            s.spawn(|| {
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().ok();
-                loop {
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&j) = order.get(k) else { break };
-                    let job = &jobs[j];
-                    let run = || run_job(job, &exacts[job.ci]);
-                    let out = match &pool {
-                        Some(p) => p.install(run),
-                        None => run(),
-                    };
-                    if let Ok(mut r) = results.lock() {
-                        r[j] = Some(out);
-                    }
-                    pb.inc(1);
-                }
-            });
-        }
-    });
+    let out = crate::parallel::run_parallel(
+        jobs,
+        |job| job.n as f64,
+        |job| {
+            let o = run_job(job, &exacts[job.ci]);
+            pb.inc(1);
+            o
+        },
+    );
     pb.finish_and_clear();
-    results
-        .into_inner()
-        .unwrap_or_default()
-        .into_iter()
-        .flatten()
-        .collect()
+    out
 }
 
 impl Check for PlateImpact1d {

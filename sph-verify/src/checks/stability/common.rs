@@ -2,8 +2,6 @@
 //! tracks the extreme values of a run, and a job runner (one single-threaded rayon pool per
 //! worker, so the small runs of the map use both cores without oversubscribing them).
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 use std::time::Instant;
 
 use sph_core::material::{Eos, Material, Strength};
@@ -280,48 +278,7 @@ pub fn aspect_max(p: &Particles<2>) -> f64 {
     p.g.iter().map(smoothing::aspect_ratio).fold(1.0, f64::max)
 }
 
-/// Run `f` on every job, `available_parallelism` jobs at a time, each on a one-thread rayon
-/// pool (the jobs are small: running them side by side uses the cores better than splitting
-/// each one); the most expensive first (by `cost`); results in job order. Each job's result
-/// does not depend on the thread count (the solver is deterministic).
-pub fn run_parallel<J: Sync, O: Send>(
-    jobs: &[J],
-    cost: impl Fn(&J) -> f64,
-    f: impl Fn(&J) -> O + Sync,
-) -> Vec<O> {
-    let mut order: Vec<usize> = (0..jobs.len()).collect();
-    order.sort_by(|&a, &b| cost(&jobs[b]).total_cmp(&cost(&jobs[a])));
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .clamp(1, jobs.len().max(1));
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<O>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
-    std::thread::scope(|s| {
-        for _ in 0..workers {
-            s.spawn(|| {
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().ok();
-                loop {
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&j) = order.get(k) else { break };
-                    let run = || f(&jobs[j]);
-                    let out = match &pool {
-                        Some(p) => p.install(run),
-                        None => run(),
-                    };
-                    if let Ok(mut r) = results.lock() {
-                        r[j] = Some(out);
-                    }
-                }
-            });
-        }
-    });
-    results
-        .into_inner()
-        .unwrap_or_default()
-        .into_iter()
-        .map(|o| o.expect("every job ran"))
-        .collect()
-}
+pub use crate::parallel::run_parallel;
 
 /// Boolean as a metric.
 pub fn flag(b: bool) -> f64 {
