@@ -45,7 +45,13 @@ fn taylor_anvil_quick_passes_and_matches_snapshot() {
     snap.insert("finest_r0_over_dx".into(), json!(m("finest_r0_over_dx") as u64));
     for v in ["scalar", "tensor"] {
         let k = |name: &str| format!("{v}_{name}");
-        for name in ["final_length_mm", "final_radius_mm", "final_radius_centres_mm"] {
+        for name in [
+            "final_length_mm",
+            "final_radius_mm",
+            "final_radius_half_slab_mm",
+            "final_radius_max_mm",
+            "final_radius_centres_mm",
+        ] {
             snap.insert(k(name), round(m(&k(name)), 1));
         }
         for name in ["length_rel_err", "radius_rel_err"] {

@@ -12,10 +12,18 @@
 //!   particle centres plus half a lattice spacing at each end (each particle is the centre of a
 //!   cell of width dx). This is the length compared with the reference. The bare centre
 //!   distance `max z - min z` is reported as `length_centres`.
-//! * `radius` = `max sqrt(x^2 + y^2) + dx/2` over the particles with `z < min z + dx` (within
-//!   one spacing of the lowest particle, i.e. of the wall): the outermost particle centre at the
-//!   wall plus half a spacing. This is the radius compared. The bare centre radius is reported as
-//!   `radius_centres`. Both are reported at t = 0 too, so the lattice's own bias is visible.
+//! * `radius` = `sqrt(2 sum V r^2 / sum V)` over the particles with `z < min z + dx` (the slab
+//!   one spacing thick at the wall; `V = m / rho`, `r = sqrt(x^2 + y^2)`): the footprint's
+//!   second-moment radius, which is exactly `R` for a disc of material of radius `R` filling the
+//!   slab. This is the radius compared. It averages over the azimuth, as the axisymmetric
+//!   references do, and it reads R0 (to the lattice's area error) for the undeformed bar.
+//! * `radius_half_slab`: the same over the slab `z < min z + dx/2`, reported to show how much
+//!   the compared value depends on the slab (the foot narrows with height above the wall).
+//! * `radius_max` = `max r + dx/2` over the same particles (outermost centre plus half a
+//!   spacing) and `radius_centres` = `max r`: reported beside it. On the square lattice the most
+//!   protruding particle of the disc is not on a lattice axis, so `radius_max` overstates the
+//!   undeformed bar's radius (3.36 mm for R0 = 3.2 mm at R0/dx = 8) and that bias is stretched
+//!   with the foot. All three are reported at t = 0 too, so the lattice's own bias is visible.
 //!
 //! Pass: every run completes with an energy-budget error `|E(t) - E(0)| / KE(0)` below
 //! [`ENERGY_TOL`] at every output; at Standard and Full also the validation target (length
@@ -89,22 +97,39 @@ impl Job {
 struct Shape {
     length: f64,
     length_centres: f64,
+    /// Second-moment footprint radius (the one compared).
     radius: f64,
+    /// The same over a slab half as thick (its sensitivity to the slab).
+    radius_half_slab: f64,
+    /// Outermost centre at the wall plus dx/2.
+    radius_max: f64,
+    /// Outermost centre at the wall.
     radius_centres: f64,
 }
 
-fn measure(x: &[sph_core::Vect<3>], dx: f64) -> Shape {
+/// Length and footprint radii of one state (definitions in the module doc).
+fn measure(p: &sph_core::Particles<3>, dx: f64) -> Shape {
+    let x = &p.x;
     let zmin = x.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
     let zmax = x.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max);
-    let rc = x
-        .iter()
-        .filter(|p| p[2] < zmin + dx)
-        .map(|p| p[0].hypot(p[1]))
-        .fold(0.0, f64::max);
+    let (mut rc, mut v_sum, mut vr2_sum) = (0.0f64, [0.0; 2], [0.0; 2]);
+    for i in (0..p.len()).filter(|&i| x[i][2] < zmin + dx) {
+        let r = x[i][0].hypot(x[i][1]);
+        let v = p.volume(i);
+        rc = rc.max(r);
+        for k in 0..2 {
+            if k == 0 || x[i][2] < zmin + 0.5 * dx {
+                v_sum[k] += v;
+                vr2_sum[k] += v * r * r;
+            }
+        }
+    }
     Shape {
         length: zmax - zmin + dx,
         length_centres: zmax - zmin,
-        radius: rc + 0.5 * dx,
+        radius: (2.0 * vr2_sum[0] / v_sum[0]).sqrt(),
+        radius_half_slab: (2.0 * vr2_sum[1] / v_sum[1]).sqrt(),
+        radius_max: rc + 0.5 * dx,
         radius_centres: rc,
     }
 }
@@ -180,7 +205,7 @@ fn run_job(job: &Job) -> Outcome {
     solver.discard_last_good();
     out.particles = solver.len();
     let dx = job.dx();
-    out.initial = measure(&solver.state.particles.x, dx);
+    out.initial = measure(&solver.state.particles, dx);
     let d0 = solver.diagnostics();
     for t in scene.output_schedule() {
         let mut dt_min = out.dt_min;
@@ -192,7 +217,7 @@ fn run_job(job: &Job) -> Outcome {
         out.dt_min = dt_min;
         let d = solver.diagnostics();
         let err = (d.total - d0.total).abs() / d0.kinetic;
-        out.history.push((t, measure(&solver.state.particles.x, dx), err));
+        out.history.push((t, measure(&solver.state.particles, dx), err));
         out.eps_p_max = d.eps_p_max;
         out.aspect_max = out.aspect_max.max(d.aspect_max);
     }
@@ -330,11 +355,20 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
     md.push_str(
         "**Definitions** (wall at z = 0, axis z). `length` = max z - min z + dx over all \
          particles (outermost centres plus half a spacing at each end; at t = 0 it is the \
-         lattice's length, which is below L0 when L0/dx is not whole). `radius` = largest \
-         sqrt(x^2 + y^2) among the particles with z < min z + dx, plus dx/2 (outermost centre at \
-         the wall plus half a spacing). **These surface estimates are compared with the \
-         reference**; the bare centre values (`*_centres`) are listed too. At coarse dx the two \
-         bracket the surface and differ by dx/2 = 16 % of R0 at R0/dx = 3.\n\n",
+         lattice's length, which is below L0 when L0/dx is not whole). `radius` = \
+         sqrt(2 sum V r^2 / sum V) over the particles with z < min z + dx (the slab one spacing \
+         thick at the wall; V = m / rho, r = sqrt(x^2 + y^2)): the footprint's second-moment \
+         radius, which is exactly R for a disc of material of radius R filling the slab, averages \
+         over the azimuth as the axisymmetric references do, and is not set by one particle; the \
+         foot narrows with height above the wall, so averaging over the slab's height biases it \
+         low by an amount that shrinks with dx (`radius (half slab)`, the same over z < min z + \
+         dx/2, shows that sensitivity). \
+         **`length` and `radius` are compared with the reference.** Beside them: `radius_max` = \
+         the largest r in the same slab plus dx/2 (outermost centre plus half a spacing; the \
+         measure this check compared until 2026-12-13) and `radius_centres` = the largest r. On \
+         the square lattice the disc's most protruding particle lies off the lattice axes, so \
+         `radius_max` overstates even the undeformed bar (t = 0 column below: up to 14 % at \
+         R0/dx = 3, 5 % at R0/dx = 8), and the foot stretches that bias with the material.\n\n",
     );
     let _ = writeln!(
         md,
@@ -362,12 +396,16 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             "status",
             "length_t0_mm",
             "radius_t0_mm",
+            "radius_max_t0_mm",
             "final_length_mm",
             "final_length_centres_mm",
             "length_rel_err",
             "final_radius_mm",
+            "final_radius_half_slab_mm",
+            "final_radius_max_mm",
             "final_radius_centres_mm",
             "radius_rel_err",
+            "radius_max_rel_err",
             "eps_p_max",
             "aspect_max",
             "energy_err",
@@ -381,6 +419,8 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             "t_us",
             "length_mm",
             "radius_mm",
+            "radius_half_slab_mm",
+            "radius_max_mm",
             "energy_err",
         ],
     );
@@ -419,12 +459,16 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             status.clone().into(),
             (o.initial.length * 1e3).into(),
             (o.initial.radius * 1e3).into(),
+            (o.initial.radius_max * 1e3).into(),
             num(&|s| s.length * 1e3),
             num(&|s| s.length_centres * 1e3),
             num(&|s| rel(s.length * 1e3, LENGTH_REF_MM)),
             num(&|s| s.radius * 1e3),
+            num(&|s| s.radius_half_slab * 1e3),
+            num(&|s| s.radius_max * 1e3),
             num(&|s| s.radius_centres * 1e3),
             num(&|s| rel(s.radius * 1e3, RADIUS_REF_MM)),
+            num(&|s| rel(s.radius_max * 1e3, RADIUS_REF_MM)),
             o.eps_p_max.into(),
             o.aspect_max.into(),
             o.energy_err().into(),
@@ -436,6 +480,8 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
                 (t * 1e6).into(),
                 (s.length * 1e3).into(),
                 (s.radius * 1e3).into(),
+                (s.radius_half_slab * 1e3).into(),
+                (s.radius_max * 1e3).into(),
                 (*e).into(),
             ]);
         }
@@ -447,15 +493,19 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             o.steps.to_string(),
             fmt_num(o.wall),
             format!(
-                "{} / {}",
+                "{} / {} / {}",
                 fmt_num(o.initial.length * 1e3),
-                fmt_num(o.initial.radius * 1e3)
+                fmt_num(o.initial.radius * 1e3),
+                fmt_num(o.initial.radius_max * 1e3)
             ),
             f(&|s| s.length * 1e3),
             f(&|s| 100.0 * rel(s.length * 1e3, LENGTH_REF_MM)),
             f(&|s| s.radius * 1e3),
-            f(&|s| s.radius_centres * 1e3),
             f(&|s| 100.0 * rel(s.radius * 1e3, RADIUS_REF_MM)),
+            f(&|s| s.radius_half_slab * 1e3),
+            f(&|s| s.radius_max * 1e3),
+            f(&|s| 100.0 * rel(s.radius_max * 1e3, RADIUS_REF_MM)),
+            f(&|s| s.radius_centres * 1e3),
             fmt_num(o.eps_p_max),
             fmt_num(o.aspect_max),
             fmt_num(o.energy_err()),
@@ -470,12 +520,15 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             "particles",
             "steps",
             "wall s",
-            "t=0 length / radius mm",
+            "t=0 length / radius / radius_max mm",
             "final length mm",
             "length err %",
             "final radius mm",
-            "radius (centres) mm",
             "radius err %",
+            "radius (half slab) mm",
+            "radius_max mm",
+            "radius_max err %",
+            "radius_centres mm",
             "eps_p max",
             "aspect max",
             "energy err",
@@ -504,6 +557,11 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             let (el, er) = (rel(l, LENGTH_REF_MM), rel(r, RADIUS_REF_MM));
             rep.metric(format!("{key}_final_length_mm"), l);
             rep.metric(format!("{key}_final_radius_mm"), r);
+            rep.metric(
+                format!("{key}_final_radius_half_slab_mm"),
+                s.radius_half_slab * 1e3,
+            );
+            rep.metric(format!("{key}_final_radius_max_mm"), s.radius_max * 1e3);
             rep.metric(format!("{key}_final_radius_centres_mm"), s.radius_centres * 1e3);
             rep.metric(format!("{key}_length_rel_err"), el);
             rep.metric(format!("{key}_radius_rel_err"), er);
@@ -512,12 +570,15 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
                 target_met = met;
             }
             target_lines.push(format!(
-                "{key} (R0/dx = {finest}): length {} mm ({:+.1} %), radius {} mm ({:+.1} %): target {}",
+                "{key} (R0/dx = {finest}): length {} mm ({:+.1} %), radius {} mm ({:+.1} %): \
+                 target {} (radius_max {} mm, {:+.1} %)",
                 fmt_num(l),
                 100.0 * el,
                 fmt_num(r),
                 100.0 * er,
-                if met { "met" } else { "NOT met" }
+                if met { "met" } else { "NOT met" },
+                fmt_num(s.radius_max * 1e3),
+                100.0 * rel(s.radius_max * 1e3, RADIUS_REF_MM)
             ));
         } else {
             target_lines.push(format!("{key} (R0/dx = {finest}): run failed"));
@@ -559,9 +620,10 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
         md.push_str("**Caveats.** ");
         let _ = write!(
             md,
-            "At R0/dx = {finest} the radius definition alone carries +-dx/2 = {} mm ({} % of the \
-             reference radius): the centre and surface estimates bracket the reference band \
-             by that much. ",
+            "At R0/dx = {finest} the outermost-particle estimates (`radius_centres`, \
+             `radius_max`) differ by dx/2 = {} mm ({} % of the reference radius); the \
+             second-moment radius is not tied to one particle but averages the slab, which \
+             is dx thick. ",
             fmt_num(0.5 * R0 / finest.max(1) as f64 * 1e3),
             fmt_num(50.0 * R0 / finest.max(1) as f64 * 1e3 / RADIUS_REF_MM)
         );
