@@ -18,6 +18,8 @@
 //! `runs_failed_baseline`, not a failure of the check. The paper's claims are reported
 //! (yes / no / inconclusive), not required.
 
+pub mod width;
+
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::time::Instant;

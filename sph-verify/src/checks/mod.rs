@@ -28,6 +28,7 @@ pub fn registry() -> Vec<Box<dyn Check>> {
         Box::new(linear_stability::LinearStability),
         Box::new(plate_impact_1d::PlateImpact1d),
         Box::new(impact::Impact),
+        Box::new(impact::width::ImpactWidth),
         Box::new(taylor_anvil::TaylorAnvil),
         Box::new(stability::Stability),
     ]

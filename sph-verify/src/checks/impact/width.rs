@@ -1,0 +1,490 @@
+//! Check `impact_width`: how wide the free-standing substrate of the 200 m/s impact must be for
+//! its lateral edges not to influence the crater by the paper's figure time (0.55 us), in 2D
+//! plane strain and in 3D; and the 3D 200 m/s result, scalar beside tensor, on the widest plate.
+//!
+//! The runs are those of check `impact` (same case files, lattice, material `paper-steel`,
+//! `fpm` correction, outputs every 0.1 us and at 0.55 us), with only the substrate half-width
+//! varied: `0.15 mm x 2^k`. The argument the `impact` check uses for its 2D plate is the round
+//! trip of the longitudinal wave: a wave leaving the impact zone at `|x| = 38 um`, reflected at
+//! an edge, is back at the crater after `2 (W/2 - 38 um) / c_L`; a plate for which that is
+//! later than the figure time cannot feel its edges. The widest 2D plate here (±4.8 mm) is
+//! beyond even the one-way bound (the incident wave never reaches its edges by 0.55 us), so it
+//! is the reference for an unbounded plate; in 3D the widest the full tier affords (±2.4 mm,
+//! about 400 000 particles at dx = 15.2 um) is the round-trip bound itself.
+//!
+//! Metrics compared with the widest plate of the same dimension, resolution and smoothing:
+//! crater depth, bar length and mushroom width ([`sph_core::metrics::ImpactMetrics`]), their
+//! relative change `|m(W) - m(W_max)| / |m(W_max)|` at every output, and the largest of those.
+//!
+//! **Pass**: every run completes with an energy-budget error below [`super::ENERGY_TOL`], and in
+//! 2D the plate at the round-trip bound (the narrowest whose round trip is later than 0.55 us,
+//! ±2.4 mm, the `impact` check's 2D plate) agrees with the unbounded reference to within
+//! [`BOUND_TOL`] in all three metrics at every output, for both smoothings. The 3D sequence
+//! is reported (how fast the edge effect decays; the smallest width within [`BOUND_TOL`] of
+//! the widest), not required: its widest plate is the bound, with nothing wider to test it.
+
+use std::fmt::Write as _;
+
+use sph_core::operator::Correction;
+use sph_core::scene::SmoothingKind;
+
+use super::{metric, rel_diff, run_job, speed_200, Job, Outcome, BAR_RADIUS, C_L, ENERGY_TOL, METRICS};
+use crate::check::{Cell, Check, CheckContext, CheckError, CheckReport, Table, Tier};
+use crate::plot::{self, Series};
+use crate::progress;
+use crate::report::{fmt_num, md_table};
+
+/// Largest relative change of crater depth, bar length and mushroom width allowed between
+/// the round-trip-bound plate and the unbounded reference (2D, every output).
+pub const BOUND_TOL: f64 = 0.01;
+/// The narrowest half-width (m); the sequence doubles it.
+const HW0: f64 = 0.15e-3;
+/// The metrics compared across widths.
+const COMPARED: [&str; 3] = ["crater_depth_um", "bar_length_um", "mushroom_width_um"];
+
+/// The check.
+pub struct ImpactWidth;
+
+/// One width sequence: dimension, `dx = 76 um / n`, number of widths `0.15 mm x 2^k`.
+#[derive(Clone, Copy, Debug)]
+struct Sequence {
+    dim: usize,
+    n: usize,
+    widths: usize,
+}
+
+impl Sequence {
+    fn half_widths(&self) -> Vec<f64> {
+        (0..self.widths).map(|k| HW0 * f64::from(1u32 << k)).collect()
+    }
+}
+
+fn plan(tier: Tier) -> Vec<Sequence> {
+    let s = |dim, n, widths| Sequence { dim, n, widths };
+    match tier {
+        Tier::Quick => vec![s(2, 5, 6)],
+        Tier::Standard => vec![s(2, 10, 6), s(3, 5, 3)],
+        Tier::Full => vec![s(2, 19, 6), s(3, 5, 5)],
+    }
+}
+
+/// Round trip of the longitudinal wave from the bar's edge to the plate's edge and back (s).
+fn round_trip(hw: f64) -> f64 {
+    2.0 * (hw - BAR_RADIUS) / C_L
+}
+
+fn jobs(plan: &[Sequence]) -> Vec<Job> {
+    let mut v = Vec::new();
+    for s in plan {
+        for hw in s.half_widths() {
+            for smoothing in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
+                v.push(Job {
+                    speed: speed_200(),
+                    dim: s.dim,
+                    half_width: Some(hw),
+                    n: s.n,
+                    preset: "paper-steel",
+                    smoothing,
+                    correction: Correction::Fpm,
+                    hourglass: None,
+                });
+            }
+        }
+    }
+    v
+}
+
+impl Check for ImpactWidth {
+    fn name(&self) -> &'static str {
+        "impact_width"
+    }
+
+    fn description(&self) -> &'static str {
+        "substrate-width study of the 200 m/s impact (2D and 3D): crater depth, bar length and \
+         mushroom width against the plate's half-width, 0.15 mm doubled up to the round-trip \
+         bound and beyond; the 3D result, scalar beside tensor, on the widest plate"
+    }
+
+    fn run(&self, ctx: &CheckContext) -> Result<CheckReport, CheckError> {
+        let plan = plan(ctx.tier);
+        let jobs = jobs(&plan);
+        let pb = progress::bar(jobs.len() as u64, "impact_width", ctx.progress);
+        let mut runs = Vec::new();
+        for job in &jobs {
+            pb.set_message(format!("{} N={}", job.label(), job.n));
+            runs.push(run_job(job));
+            pb.inc(1);
+        }
+        pb.finish_and_clear();
+        build_report(ctx.tier, &plan, &runs)
+    }
+}
+
+fn hw_of(r: &Outcome) -> f64 {
+    r.job.half_width.unwrap_or(0.0)
+}
+
+/// `|a - b| / |b|` (0 when both are 0).
+fn rel_change(a: f64, b: f64) -> f64 {
+    if a == b {
+        0.0
+    } else {
+        (a - b).abs() / b.abs()
+    }
+}
+
+/// Largest relative change of `name` against `reference` over the outputs both reached, and
+/// the change at the figure time (`None` if either run lacks it).
+fn changes(r: &Outcome, reference: &Outcome, name: &str, fig_t: f64) -> (Option<f64>, Option<f64>) {
+    let mut max: Option<f64> = None;
+    for s in &r.samples {
+        if s.t <= 0.0 {
+            continue;
+        }
+        if let Some(q) = reference.at(s.t) {
+            let c = rel_change(metric(&s.m, name), metric(&q.m, name));
+            max = Some(max.map_or(c, |m: f64| m.max(c)));
+        }
+    }
+    let at_fig = r
+        .at(fig_t)
+        .zip(reference.at(fig_t))
+        .map(|(a, b)| rel_change(metric(&a.m, name), metric(&b.m, name)));
+    (max, at_fig)
+}
+
+fn build_report(tier: Tier, plan: &[Sequence], runs: &[Outcome]) -> Result<CheckReport, CheckError> {
+    let mut rep = CheckReport::new("impact_width", tier);
+    let speed = speed_200();
+    let fig_t = speed.fig_t;
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "The paper's steel bar (radius 38 um) on the 64 um steel plate at 200 m/s, paper-steel, \
+         fpm, the runs of check `impact` with only the plate's half-width W/2 varied: 0.15 mm \
+         doubled. Why: the figure time is long (0.55 us) against the wave transit across a \
+         narrow plate, and the 3D runs of `impact` use a ±0.304 mm plate (a ±2.4 mm one has \
+         about 400 000 particles at dx = 15.2 um). A wave leaving the impact zone at |x| = 38 um \
+         and reflected at an edge is back at the crater after the round trip 2 (W/2 - 38 um) / \
+         c_L (c_L = {C_L} m/s); if that is later than the figure time, the edges cannot act on \
+         the crater before it. The widest 2D plate (±4.8 mm) is beyond even the one-way bound \
+         38 um + c_L t = {} mm, so it stands for an unbounded plate; the widest 3D plate is the \
+         round-trip bound itself.\n",
+        fmt_num((BAR_RADIUS + C_L * fig_t) * 1e3)
+    );
+    let _ = writeln!(
+        md,
+        "**Compared** with the widest plate of the same sequence and smoothing: crater depth \
+         (largest downward displacement of the plate's top-layer particles under the bar), bar \
+         length and mushroom width (definitions as in `impact`), as |m(W) - m(W_max)| / \
+         |m(W_max)| at every output (0.1 to 0.5 us and 0.55 us) and its largest value. \
+         **Pass** = every run completes with energy-budget error below {ENERGY_TOL:e}, and in 2D \
+         the round-trip-bound plate (±2.4 mm, the `impact` check's 2D plate) within {} % of the \
+         unbounded reference in all three metrics at every output, both smoothings. The 3D \
+         sequence is reported, not required.\n",
+        fmt_num(100.0 * BOUND_TOL)
+    );
+
+    let mut table = Table::new(
+        "runs",
+        &[
+            "dim",
+            "dx_um",
+            "smoothing",
+            "half_width_mm",
+            "round_trip_us",
+            "particles",
+            "steps",
+            "wall_seconds",
+            "energy_err_max",
+            "crater_depth_um",
+            "bar_length_um",
+            "mushroom_width_um",
+            "crater_change_max",
+            "bar_length_change_max",
+            "mushroom_width_change_max",
+            "status",
+        ],
+    );
+    let mut ts = Table::new(
+        "timeseries",
+        &[
+            "dim",
+            "dx_um",
+            "smoothing",
+            "half_width_mm",
+            "t_us",
+            "crater_depth_um",
+            "bar_length_um",
+            "mushroom_width_um",
+            "energy_err",
+        ],
+    );
+    let failed: Vec<&Outcome> = runs.iter().filter(|r| r.error.is_some()).collect();
+    let e_max = runs.iter().map(Outcome::energy_err_max).fold(0.0, f64::max);
+    let mut bound_ok = true;
+    let mut bound_lines = Vec::new();
+    let mut crater_pts: Vec<Series> = Vec::new();
+    let mut change_pts: Vec<Series> = Vec::new();
+    for seq in plan {
+        let dx_um = 76.0 / seq.n as f64;
+        let hws = seq.half_widths();
+        let w_max = *hws.last().unwrap_or(&HW0);
+        let _ = writeln!(md, "## {}D, dx = {} um\n", seq.dim, fmt_num(dx_um));
+        for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
+            let of_seq: Vec<&Outcome> = runs
+                .iter()
+                .filter(|r| r.job.dim == seq.dim && r.job.n == seq.n && r.job.smoothing == sm)
+                .collect();
+            let sm_name = of_seq.first().map_or("?", |r| r.job.smoothing_name());
+            let key = format!("v200_{}d_{sm_name}", seq.dim);
+            let reference = of_seq.iter().find(|r| hw_of(r) == w_max && r.error.is_none());
+            let mut rows = Vec::new();
+            let mut cpts = Vec::new();
+            let mut dpts = Vec::new();
+            // Smallest width from which every wider plate is within BOUND_TOL of the widest
+            // (walking from the widest down; the widest is within it of itself).
+            let mut sufficient: Option<f64> = None;
+            let mut still_ok = true;
+            for r in of_seq.iter().rev() {
+                let hw = hw_of(r);
+                let ch: Vec<(Option<f64>, Option<f64>)> = COMPARED
+                    .iter()
+                    .map(|n| reference.map_or((None, None), |q| changes(r, q, n, fig_t)))
+                    .collect();
+                let worst = ch.iter().filter_map(|c| c.0).fold(0.0f64, f64::max);
+                let complete = r.error.is_none() && reference.is_some();
+                still_ok &= complete && ch.iter().all(|c| c.0.is_some_and(|x| x <= BOUND_TOL));
+                if still_ok {
+                    sufficient = Some(hw);
+                }
+                let fig = r.at(fig_t);
+                let val = |n: &str| fig.map(|s| metric(&s.m, n));
+                if let Some(c) = val("crater_depth_um") {
+                    cpts.push((hw * 1e3, c));
+                }
+                if hw < w_max {
+                    if let Some(c) = ch[0].0 {
+                        dpts.push((hw * 1e3, c));
+                    }
+                }
+                let status = r
+                    .error
+                    .as_ref()
+                    .map_or("ok".to_owned(), |e| format!("failed: {}", e.message));
+                let opt = |x: Option<f64>| x.map_or(Cell::Failed("no data".into()), Cell::Num);
+                table.push(vec![
+                    seq.dim.into(),
+                    dx_um.into(),
+                    sm_name.into(),
+                    (hw * 1e3).into(),
+                    (round_trip(hw) * 1e6).into(),
+                    r.particles.into(),
+                    r.steps.into(),
+                    r.wall.into(),
+                    r.energy_err_max().into(),
+                    opt(val("crater_depth_um")),
+                    opt(val("bar_length_um")),
+                    opt(val("mushroom_width_um")),
+                    opt(ch[0].0),
+                    opt(ch[1].0),
+                    opt(ch[2].0),
+                    status.clone().into(),
+                ]);
+                for s in &r.samples {
+                    ts.push(vec![
+                        seq.dim.into(),
+                        dx_um.into(),
+                        sm_name.into(),
+                        (hw * 1e3).into(),
+                        (s.t * 1e6).into(),
+                        metric(&s.m, "crater_depth_um").into(),
+                        metric(&s.m, "bar_length_um").into(),
+                        metric(&s.m, "mushroom_width_um").into(),
+                        s.energy_err.into(),
+                    ]);
+                }
+                let pct = |x: Option<f64>| x.map_or("-".to_owned(), |x| fmt_num(100.0 * x));
+                let f = |x: Option<f64>| x.map_or("-".to_owned(), fmt_num);
+                rows.push(vec![
+                    fmt_num(hw * 1e3),
+                    fmt_num(round_trip(hw) * 1e6),
+                    r.particles.to_string(),
+                    fmt_num(r.wall),
+                    f(val("crater_depth_um")),
+                    f(val("bar_length_um")),
+                    f(val("mushroom_width_um")),
+                    pct(ch[0].1),
+                    pct(ch[0].0),
+                    pct(ch[1].0),
+                    pct(ch[2].0),
+                    status,
+                ]);
+                // The round-trip bound (2D): the narrowest plate whose round trip is later
+                // than the figure time.
+                let is_bound = hws
+                    .iter()
+                    .copied()
+                    .find(|&w| round_trip(w) > fig_t)
+                    .is_some_and(|w| w == hw);
+                if seq.dim == 2 && is_bound && hw < w_max {
+                    let ok = complete && ch.iter().all(|c| c.0.is_some_and(|x| x <= BOUND_TOL));
+                    bound_ok &= ok;
+                    bound_lines.push(format!(
+                        "2D {sm_name}: ±{} mm against ±{} mm: largest change {} % (crater), {} % \
+                         (bar length), {} % (mushroom): {}",
+                        fmt_num(hw * 1e3),
+                        fmt_num(w_max * 1e3),
+                        pct(ch[0].0),
+                        pct(ch[1].0),
+                        pct(ch[2].0),
+                        if ok {
+                            "within tolerance"
+                        } else {
+                            "NOT within tolerance"
+                        }
+                    ));
+                    rep.metric(format!("{key}_bound_change_max"), worst);
+                }
+                if hw == w_max / 2.0 {
+                    rep.metric(
+                        format!("{key}_half_widest_crater_change_max"),
+                        ch[0].0.unwrap_or(1.0),
+                    );
+                }
+            }
+            rows.reverse();
+            let _ = writeln!(md, "**{sm_name}** smoothing:\n");
+            md.push_str(&md_table(
+                &[
+                    "half-width mm",
+                    "round trip us",
+                    "particles",
+                    "wall s",
+                    "crater um (0.55 us)",
+                    "bar length um",
+                    "mushroom um",
+                    "crater change % (0.55 us)",
+                    "crater change % (max)",
+                    "bar length change % (max)",
+                    "mushroom change % (max)",
+                    "status",
+                ],
+                &rows,
+            ));
+            let _ = writeln!(
+                md,
+                "\nSmallest half-width from which every wider plate is within {} % of the widest \
+                 in all three metrics at every output: {}.\n",
+                fmt_num(100.0 * BOUND_TOL),
+                sufficient.map_or("none below the widest".to_owned(), |w| format!(
+                    "±{} mm",
+                    fmt_num(w * 1e3)
+                ))
+            );
+            if let Some(w) = sufficient {
+                rep.metric(format!("{key}_sufficient_half_width_mm"), w * 1e3);
+            }
+            cpts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            dpts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let label = format!("{}D {sm_name} dx={}", seq.dim, fmt_num(dx_um));
+            crater_pts.push(Series::new(label.clone(), cpts));
+            change_pts.push(Series::new(label, dpts));
+        }
+        // Scalar beside tensor on the widest plate: every impact metric at the figure time.
+        let at_widest = |sm: SmoothingKind| {
+            runs.iter()
+                .find(|r| {
+                    r.job.dim == seq.dim && r.job.n == seq.n && r.job.smoothing == sm && hw_of(r) == w_max
+                })
+                .and_then(|r| r.at(fig_t))
+        };
+        if let (Some(a), Some(b)) = (
+            at_widest(SmoothingKind::ConstantScalar),
+            at_widest(SmoothingKind::Tensor),
+        ) {
+            let _ = writeln!(
+                md,
+                "Scalar beside tensor on the widest plate (±{} mm) at 0.55 us, every impact \
+                 metric (definitions in the `impact` report):\n",
+                fmt_num(w_max * 1e3)
+            );
+            let rows: Vec<Vec<String>> = METRICS
+                .iter()
+                .map(|(n, g)| {
+                    vec![
+                        (*n).to_owned(),
+                        fmt_num(g(&a.m)),
+                        fmt_num(g(&b.m)),
+                        fmt_num(rel_diff(g(&a.m), g(&b.m))),
+                    ]
+                })
+                .collect();
+            md.push_str(&md_table(
+                &["metric", "scalar", "tensor", "|difference| / max"],
+                &rows,
+            ));
+            md.push('\n');
+            for (n, g) in METRICS {
+                for (sm, s) in [("scalar", a), ("tensor", b)] {
+                    rep.metric(format!("v200_{}d_{sm}_widest_{n}", seq.dim), g(&s.m));
+                }
+            }
+        }
+    }
+
+    md.push_str("## Round-trip bound (2D)\n\n");
+    for l in &bound_lines {
+        let _ = writeln!(md, "* {l}");
+    }
+    md.push('\n');
+    rep.plot(
+        "crater_vs_width",
+        plot::linear(
+            "crater depth at 0.55 us against the plate's half-width",
+            "half-width (mm)",
+            "crater depth (um)",
+            &crater_pts,
+        )?,
+    );
+    rep.plot(
+        "crater_change_vs_width",
+        plot::loglog(
+            "largest relative change of the crater depth against the widest plate",
+            "half-width (mm)",
+            "|crater - crater(widest)| / crater(widest)",
+            &change_pts,
+        )?,
+    );
+    md.push_str("## Figures\n\n![crater_vs_width](crater_vs_width.svg)\n\n");
+    md.push_str("![crater_change_vs_width](crater_change_vs_width.svg)\n\n");
+    md.push_str(
+        "Tables: `runs.csv` (one row per run: width, round trip, cost, metrics at 0.55 us, \
+         largest changes against the widest plate), `timeseries.csv` (the three metrics at \
+         every output).\n",
+    );
+    rep.md(md);
+    rep.table(table);
+    rep.table(ts);
+    rep.metric("runs_total", runs.len() as f64);
+    rep.metric("runs_failed", failed.len() as f64);
+    rep.metric("energy_err_max", e_max);
+    rep.metric("bound_within_tol", if bound_ok { 1.0 } else { 0.0 });
+    let energy_ok = e_max < ENERGY_TOL;
+    let pass = !runs.is_empty() && failed.is_empty() && energy_ok && bound_ok && !bound_lines.is_empty();
+    rep.verdict(
+        pass,
+        format!(
+            "{} of {} runs completed, energy error max {}; {}",
+            runs.len() - failed.len(),
+            runs.len(),
+            fmt_num(e_max),
+            if bound_lines.is_empty() {
+                "no 2D round-trip comparison".to_owned()
+            } else {
+                bound_lines.join("; ")
+            }
+        ),
+    );
+    Ok(rep)
+}
