@@ -57,10 +57,6 @@ fn impact_width_quick_passes_and_matches_snapshot() {
                 round(m(&k(&format!("widest_{name}"))), 0),
             );
         }
-        snap.insert(
-            k("half_widest_crater_change_max"),
-            round(m(&k("half_widest_crater_change_max")), 2),
-        );
     }
     insta::assert_json_snapshot!("impact_width_quick_metrics", snap);
 }

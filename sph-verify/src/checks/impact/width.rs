@@ -21,7 +21,11 @@
 //! ±2.4 mm, the `impact` check's 2D plate) agrees with the unbounded reference to within
 //! [`BOUND_TOL`] in all three metrics at every output, for both smoothings. The 3D sequence
 //! is reported (how fast the edge effect decays; the smallest width within [`BOUND_TOL`] of
-//! the widest), not required: its widest plate is the bound, with nothing wider to test it.
+//! the widest), not required: its widest plate is the bound, with nothing wider to test it
+//! (its runs must still complete).
+//!
+//! Metric names carry the dimension for both (`v200_2d_<smoothing>_...`,
+//! `v200_3d_<smoothing>_...`), where check `impact` leaves it out for 2D.
 
 use std::fmt::Write as _;
 
@@ -124,10 +128,13 @@ fn hw_of(r: &Outcome) -> f64 {
     r.job.half_width.unwrap_or(0.0)
 }
 
-/// `|a - b| / |b|` (0 when both are 0).
+/// `|a - b| / |b|`; 0 when both are 0, and 1 (all of it) when only the reference is 0, so that
+/// the change is always finite.
 fn rel_change(a: f64, b: f64) -> f64 {
     if a == b {
         0.0
+    } else if b == 0.0 {
+        1.0
     } else {
         (a - b).abs() / b.abs()
     }
@@ -242,8 +249,9 @@ fn build_report(tier: Tier, plan: &[Sequence], runs: &[Outcome]) -> Result<Check
             let mut rows = Vec::new();
             let mut cpts = Vec::new();
             let mut dpts = Vec::new();
-            // Smallest width from which every wider plate is within BOUND_TOL of the widest
-            // (walking from the widest down; the widest is within it of itself).
+            // Smallest width below the widest from which every wider plate is within BOUND_TOL
+            // of the widest (walking from the widest down; the jobs are in increasing width, and
+            // the widths are 0.15 mm x 2^k, so the equality tests on them are exact).
             let mut sufficient: Option<f64> = None;
             let mut still_ok = true;
             for r in of_seq.iter().rev() {
@@ -255,7 +263,7 @@ fn build_report(tier: Tier, plan: &[Sequence], runs: &[Outcome]) -> Result<Check
                 let worst = ch.iter().filter_map(|c| c.0).fold(0.0f64, f64::max);
                 let complete = r.error.is_none() && reference.is_some();
                 still_ok &= complete && ch.iter().all(|c| c.0.is_some_and(|x| x <= BOUND_TOL));
-                if still_ok {
+                if still_ok && hw < w_max {
                     sufficient = Some(hw);
                 }
                 let fig = r.at(fig_t);
@@ -344,13 +352,14 @@ fn build_report(tier: Tier, plan: &[Sequence], runs: &[Outcome]) -> Result<Check
                             "NOT within tolerance"
                         }
                     ));
-                    rep.metric(format!("{key}_bound_change_max"), worst);
+                    if complete && ch.iter().all(|c| c.0.is_some()) {
+                        rep.metric(format!("{key}_bound_change_max"), worst);
+                    }
                 }
                 if hw == w_max / 2.0 {
-                    rep.metric(
-                        format!("{key}_half_widest_crater_change_max"),
-                        ch[0].0.unwrap_or(1.0),
-                    );
+                    if let Some(c) = ch[0].0 {
+                        rep.metric(format!("{key}_half_widest_crater_change_max"), c);
+                    }
                 }
             }
             rows.reverse();
@@ -377,10 +386,11 @@ fn build_report(tier: Tier, plan: &[Sequence], runs: &[Outcome]) -> Result<Check
                 "\nSmallest half-width from which every wider plate is within {} % of the widest \
                  in all three metrics at every output: {}.\n",
                 fmt_num(100.0 * BOUND_TOL),
-                sufficient.map_or("none below the widest".to_owned(), |w| format!(
-                    "±{} mm",
-                    fmt_num(w * 1e3)
-                ))
+                match (reference, sufficient) {
+                    (None, _) => "no reference (the widest run failed)".to_owned(),
+                    (Some(_), None) => "none below the widest".to_owned(),
+                    (Some(_), Some(w)) => format!("±{} mm", fmt_num(w * 1e3)),
+                }
             );
             if let Some(w) = sufficient {
                 rep.metric(format!("{key}_sufficient_half_width_mm"), w * 1e3);
@@ -469,9 +479,10 @@ fn build_report(tier: Tier, plan: &[Sequence], runs: &[Outcome]) -> Result<Check
     rep.metric("runs_total", runs.len() as f64);
     rep.metric("runs_failed", failed.len() as f64);
     rep.metric("energy_err_max", e_max);
+    let bound_ok = bound_ok && !bound_lines.is_empty();
     rep.metric("bound_within_tol", if bound_ok { 1.0 } else { 0.0 });
     let energy_ok = e_max < ENERGY_TOL;
-    let pass = !runs.is_empty() && failed.is_empty() && energy_ok && bound_ok && !bound_lines.is_empty();
+    let pass = !runs.is_empty() && failed.is_empty() && energy_ok && bound_ok;
     rep.verdict(
         pass,
         format!(
