@@ -175,9 +175,23 @@ fn build_report(tier: Tier, plan: &[Sequence], runs: &[Outcome]) -> Result<Check
          and reflected at an edge is back at the crater after the round trip 2 (W/2 - 38 um) / \
          c_L (c_L = {C_L} m/s); if that is later than the figure time, the edges cannot act on \
          the crater before it. The widest 2D plate (±4.8 mm) is beyond even the one-way bound \
-         38 um + c_L t = {} mm, so it stands for an unbounded plate; the widest 3D plate is the \
-         round-trip bound itself.\n",
-        fmt_num((BAR_RADIUS + C_L * fig_t) * 1e3)
+         38 um + c_L t = {} mm, so it stands for an unbounded plate; {}.\n",
+        fmt_num((BAR_RADIUS + C_L * fig_t) * 1e3),
+        match plan.iter().find(|s| s.dim == 3) {
+            None => "no 3D runs at this tier".to_owned(),
+            Some(s) => {
+                let w = s.half_widths().last().copied().unwrap_or(HW0);
+                if round_trip(w) > fig_t {
+                    "the widest 3D plate is the round-trip bound itself".to_owned()
+                } else {
+                    format!(
+                        "the widest 3D plate at this tier (±{} mm) is below the round-trip \
+                         bound, so the 3D sequence shows the trend only",
+                        fmt_num(w * 1e3)
+                    )
+                }
+            }
+        }
     );
     let _ = writeln!(
         md,
