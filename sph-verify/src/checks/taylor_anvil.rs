@@ -18,7 +18,7 @@
 //!   slab. This is the radius compared. It averages over the azimuth, as the axisymmetric
 //!   references do, and it reads R0 (to the lattice's area error) for the undeformed bar.
 //! * `radius_half_slab`: the same over the slab `z < min z + dx/2`, reported to show how much
-//!   the compared value depends on the slab (the foot narrows with height above the wall).
+//!   the compared value depends on the slab. The slab is anchored at the lowest particle.
 //! * `radius_max` = `max r + dx/2` over the same particles (outermost centre plus half a
 //!   spacing) and `radius_centres` = `max r`: reported beside it. On the square lattice the most
 //!   protruding particle of the disc is not on a lattice axis, so `radius_max` overstates the
@@ -124,11 +124,19 @@ fn measure(p: &sph_core::Particles<3>, dx: f64) -> Shape {
             }
         }
     }
+    // The lowest particle is in both slabs, so the sums are positive for any non-empty set.
+    let second_moment = |k: usize| {
+        if v_sum[k] > 0.0 {
+            (2.0 * vr2_sum[k] / v_sum[k]).sqrt()
+        } else {
+            0.0
+        }
+    };
     Shape {
         length: zmax - zmin + dx,
         length_centres: zmax - zmin,
-        radius: (2.0 * vr2_sum[0] / v_sum[0]).sqrt(),
-        radius_half_slab: (2.0 * vr2_sum[1] / v_sum[1]).sqrt(),
+        radius: second_moment(0),
+        radius_half_slab: second_moment(1),
         radius_max: rc + 0.5 * dx,
         radius_centres: rc,
     }
@@ -358,11 +366,12 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
          lattice's length, which is below L0 when L0/dx is not whole). `radius` = \
          sqrt(2 sum V r^2 / sum V) over the particles with z < min z + dx (the slab one spacing \
          thick at the wall; V = m / rho, r = sqrt(x^2 + y^2)): the footprint's second-moment \
-         radius, which is exactly R for a disc of material of radius R filling the slab, averages \
-         over the azimuth as the axisymmetric references do, and is not set by one particle; the \
-         foot narrows with height above the wall, so averaging over the slab's height biases it \
-         low by an amount that shrinks with dx (`radius (half slab)`, the same over z < min z + \
-         dx/2, shows that sensitivity). \
+         radius, which is exactly R for a disc of material of radius R filling the slab and \
+         averages over the azimuth as the axisymmetric references do. It is not the outer \
+         radius of the contact face itself: it reads low where the rim is thinner than the slab \
+         or the foot narrows within it, and high where the rim is thicker. `radius (half slab)`, \
+         the same over z < min z + dx/2, shows how much it depends on the slab (see the \
+         caveats). \
          **`length` and `radius` are compared with the reference.** Beside them: `radius_max` = \
          the largest r in the same slab plus dx/2 (outermost centre plus half a spacing; the \
          measure this check compared until 2026-12-13) and `radius_centres` = the largest r. On \
@@ -621,12 +630,49 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
         let _ = write!(
             md,
             "At R0/dx = {finest} the outermost-particle estimates (`radius_centres`, \
-             `radius_max`) differ by dx/2 = {} mm ({} % of the reference radius); the \
-             second-moment radius is not tied to one particle but averages the slab, which \
-             is dx thick. ",
+             `radius_max`) differ by dx/2 = {} mm ({} % of the reference radius). ",
             fmt_num(0.5 * R0 / finest.max(1) as f64 * 1e3),
             fmt_num(50.0 * R0 / finest.max(1) as f64 * 1e3 / RADIUS_REF_MM)
         );
+        // What the choice of measure does to the verdict, and the slab's influence.
+        for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
+            let Some(s) = runs
+                .iter()
+                .find(|(j, _)| j.n == finest && j.smoothing == sm && j.hourglass.is_none())
+                .and_then(|(_, o)| o.final_shape())
+            else {
+                continue;
+            };
+            let name = if sm == SmoothingKind::Tensor {
+                "tensor"
+            } else {
+                "scalar"
+            };
+            let (er, em, eh) = (
+                rel(s.radius * 1e3, RADIUS_REF_MM),
+                rel(s.radius_max * 1e3, RADIUS_REF_MM),
+                rel(s.radius_half_slab * 1e3, RADIUS_REF_MM),
+            );
+            let verdict = |e: f64| {
+                if e.abs() <= RADIUS_TARGET {
+                    "met"
+                } else {
+                    "not met"
+                }
+            };
+            let _ = write!(
+                md,
+                "The {name} radius target at R0/dx = {finest} is {} with the compared \
+                 second-moment radius ({:+.1} %), {} with `radius_max` ({:+.1} %, the measure \
+                 compared until 2026-12-13) and {} with the half slab ({:+.1} %). ",
+                verdict(er),
+                100.0 * er,
+                verdict(em),
+                100.0 * em,
+                verdict(eh),
+                100.0 * eh
+            );
+        }
         if ns.len() >= 2 {
             let (a, b) = (ns[ns.len() - 2], ns[ns.len() - 1]);
             for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
