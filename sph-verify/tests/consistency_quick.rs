@@ -5,6 +5,8 @@
 //! errors as an order of magnitude (`{:.0e}`), truncation errors to two significant digits,
 //! observed orders to one decimal.
 
+mod common;
+
 use std::collections::BTreeMap;
 
 use serde_json::{json, Value};
@@ -19,20 +21,11 @@ fn two_digits(x: f64) -> Value {
     json!(format!("{x:.1e}"))
 }
 
-fn one_decimal(x: f64) -> Value {
-    // `+ 0.0` turns a rounded -0.0 into 0.0.
-    json!((x * 10.0).round() / 10.0 + 0.0)
-}
-
 #[test]
 fn consistency_quick_passes_and_matches_snapshot() {
     let r = run_in_temp_dir(&Consistency, Tier::Quick).expect("the check runs");
     assert!(r.pass, "{}", r.verdict);
-    let m = |k: &str| -> f64 {
-        *r.metrics
-            .get(k)
-            .unwrap_or_else(|| panic!("metric `{k}` missing; have {:?}", r.metrics.keys()))
-    };
+    let m = |k: &str| common::metric(&r, k);
     assert!(m("fpm_linear_grad_err_max") <= 1e-10);
     assert!(m("fpm_linear_value_err_max") <= 1e-10);
     assert_eq!(m("fallbacks_fpm"), 0.0);
@@ -62,7 +55,7 @@ fn consistency_quick_passes_and_matches_snapshot() {
             "smooth_order_jittered0.15_interior",
         ] {
             let key = format!("{v}_{k}");
-            snap.insert(key.clone(), one_decimal(m(&key)));
+            snap.insert(key.clone(), common::round(m(&key), 1));
         }
         for k in ["smooth_grad_err_interior", "smooth_grad_err_surface"] {
             let key = format!("{v}_{k}");

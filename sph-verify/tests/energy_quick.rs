@@ -5,16 +5,13 @@
 //! booleans, observed orders to one decimal, truncation-sized errors (the explicit drift, the
 //! angular momentum of `none`) as an order of magnitude, counts as integers.
 
+mod common;
+
 use std::collections::BTreeMap;
 
 use serde_json::{json, Value};
 use sph_verify::check::{run_in_temp_dir, Tier};
 use sph_verify::checks::energy::{Energy, ANGULAR_TOL, ENERGY_TOL, IDENTITY_TOL, MOMENTUM_TOL};
-
-fn one_decimal(x: f64) -> Value {
-    // `+ 0.0` turns a rounded -0.0 into 0.0.
-    json!((x * 10.0).round() / 10.0 + 0.0)
-}
 
 /// Decimal exponent: `floor(log10 x)`.
 fn exponent(x: f64) -> Value {
@@ -25,11 +22,7 @@ fn exponent(x: f64) -> Value {
 fn energy_quick_passes_and_matches_snapshot() {
     let r = run_in_temp_dir(&Energy, Tier::Quick).expect("the check runs");
     assert!(r.pass, "{}", r.verdict);
-    let m = |k: &str| -> f64 {
-        *r.metrics
-            .get(k)
-            .unwrap_or_else(|| panic!("metric `{k}` missing; have {:?}", r.metrics.keys()))
-    };
+    let m = |k: &str| common::metric(&r, k);
     // The targets.
     assert!(m("energy_identity_err_max") <= IDENTITY_TOL);
     assert!(m("solver_identity_err_max") <= IDENTITY_TOL);
@@ -91,7 +84,7 @@ fn energy_quick_passes_and_matches_snapshot() {
         "none_angular_momentum_err_max_exponent".into(),
         exponent(m("none_angular_momentum_err_max")),
     );
-    snap.insert("explicit_drift_order".into(), one_decimal(p));
+    snap.insert("explicit_drift_order".into(), common::round(p, 1));
     snap.insert(
         "explicit_drift_err_coarsest_exponent".into(),
         exponent(m("explicit_drift_err_coarsest")),

@@ -7,27 +7,19 @@
 //! Machine-stable rounding: fractions to 2 decimals, counts as integers, lengths to 1 um,
 //! the other ratios to 1 decimal; energy errors only as "below the tolerance".
 
+mod common;
+
 use std::collections::BTreeMap;
 
 use serde_json::{json, Value};
 use sph_verify::check::{run_in_temp_dir, Tier};
 use sph_verify::checks::impact::{Impact, ENERGY_TOL};
 
-fn round(x: f64, decimals: i32) -> Value {
-    let s = 10f64.powi(decimals);
-    // `+ 0.0` turns a rounded -0.0 into 0.0.
-    json!((x * s).round() / s + 0.0)
-}
-
 #[test]
 fn impact_quick_passes_and_matches_snapshot() {
     let r = run_in_temp_dir(&Impact, Tier::Quick).expect("the check runs");
     assert!(r.pass, "{}", r.verdict);
-    let m = |k: &str| -> f64 {
-        *r.metrics
-            .get(k)
-            .unwrap_or_else(|| panic!("metric `{k}` missing; have {:?}", r.metrics.keys()))
-    };
+    let m = |k: &str| common::metric(&r, k);
     assert_eq!(m("runs_failed"), 0.0);
     assert_eq!(m("runs_failed_method"), 0.0);
     assert_eq!(m("figures_written"), 1.0);
@@ -54,16 +46,16 @@ fn impact_quick_passes_and_matches_snapshot() {
         for sm in ["scalar", "tensor"] {
             let k = |name: &str| format!("{speed}_{sm}_{name}");
             for name in ["mixing_fraction", "clustering_fraction"] {
-                snap.insert(k(name), round(m(&k(name)), 2));
+                snap.insert(k(name), common::round(m(&k(name)), 2));
             }
             for name in ["fragments", "debris_particles", "undersupported"] {
                 snap.insert(k(name), json!(m(&k(name)) as u64));
             }
             for name in ["crater_depth_um", "bar_length_um", "mushroom_width_um"] {
-                snap.insert(k(name), round(m(&k(name)), 0));
+                snap.insert(k(name), common::round(m(&k(name)), 0));
             }
             for name in ["smoothness", "aspect_max"] {
-                snap.insert(k(name), round(m(&k(name)), 1));
+                snap.insert(k(name), common::round(m(&k(name)), 1));
             }
             snap.insert(k("symmetry_rms_below_1e-6"), json!(m(&k("symmetry_rms")) < 1e-6));
             snap.insert(k("energy_err_below_tol"), json!(m(&k("energy_err")) < ENERGY_TOL));

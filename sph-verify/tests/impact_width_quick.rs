@@ -8,6 +8,8 @@
 //! Machine-stable rounding: lengths to 1 um, the bound's change only as "below 1e-6" (it is
 //! at round-off), the sufficient half-width exactly (it is one of the sequence's widths).
 
+mod common;
+
 use std::collections::BTreeMap;
 
 use serde_json::{json, Value};
@@ -15,20 +17,11 @@ use sph_verify::check::{run_in_temp_dir, Tier};
 use sph_verify::checks::impact::width::{ImpactWidth, BOUND_TOL};
 use sph_verify::checks::impact::ENERGY_TOL;
 
-fn round(x: f64, decimals: i32) -> Value {
-    let s = 10f64.powi(decimals);
-    json!((x * s).round() / s + 0.0)
-}
-
 #[test]
 fn impact_width_quick_passes_and_matches_snapshot() {
     let r = run_in_temp_dir(&ImpactWidth, Tier::Quick).expect("the check runs");
     assert!(r.pass, "{}", r.verdict);
-    let m = |k: &str| -> f64 {
-        *r.metrics
-            .get(k)
-            .unwrap_or_else(|| panic!("metric `{k}` missing; have {:?}", r.metrics.keys()))
-    };
+    let m = |k: &str| common::metric(&r, k);
     assert_eq!(m("runs_failed"), 0.0);
     assert!(m("energy_err_max") < ENERGY_TOL);
     for name in ["runs", "timeseries"] {
@@ -54,7 +47,7 @@ fn impact_width_quick_passes_and_matches_snapshot() {
         for name in ["crater_depth_um", "bar_length_um", "mushroom_width_um"] {
             snap.insert(
                 k(&format!("widest_{name}")),
-                round(m(&k(&format!("widest_{name}"))), 0),
+                common::round(m(&k(&format!("widest_{name}"))), 0),
             );
         }
     }

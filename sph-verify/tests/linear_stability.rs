@@ -8,6 +8,8 @@
 //! eigen-solver a backward error `≈ n eps ≈ 128 * 2.2e-16 ≈ 3e-14` for the 8x8 lattice, so the
 //! measured minimum (`≈ -3e-15`) sits well inside the bound.
 
+mod common;
+
 use std::collections::BTreeMap;
 
 use serde_json::{json, Value};
@@ -126,11 +128,7 @@ fn periodic_8x8_lattice_has_six_spurious_zero_modes_for_fpm() {
 fn quick_tier_passes_and_matches_snapshot() {
     let r = run_in_temp_dir(&LinearStability, Tier::Quick).expect("the check runs");
     assert!(r.pass, "{}\n{:?}", r.verdict, r.warnings);
-    let m = |k: &str| -> f64 {
-        *r.metrics
-            .get(k)
-            .unwrap_or_else(|| panic!("metric `{k}` missing; have {:?}", r.metrics.keys()))
-    };
+    let m = |k: &str| common::metric(&r, k);
     assert_eq!(m("negative_eigenvalues_fpm_unstressed"), 0.0);
     assert_eq!(m("spurious_zero_modes_fpm"), 6.0);
     assert_eq!(m("spurious_zero_modes_fpm_stabilised"), 0.0);

@@ -6,6 +6,8 @@
 //! significant digits (`{:.1e}`), round-off-sized diagnostics as an order of magnitude
 //! bucket, plateau widths and resolutions as integers. Wall times are not snapshotted.
 
+mod common;
+
 use std::collections::BTreeMap;
 
 use serde_json::{json, Value};
@@ -25,11 +27,7 @@ fn below(x: f64, bound: f64) -> Value {
 fn plate_impact_quick_passes_and_matches_snapshot() {
     let r = run_in_temp_dir(&PlateImpact1d, Tier::Quick).expect("the check runs");
     assert!(r.pass, "{}", r.verdict);
-    let m = |k: &str| -> f64 {
-        *r.metrics
-            .get(k)
-            .unwrap_or_else(|| panic!("metric `{k}` missing; have {:?}", r.metrics.keys()))
-    };
+    let m = |k: &str| common::metric(&r, k);
     // The headline (paper steel, linear EOS, 800 m/s) wave speeds, and every case's speeds
     // and final plateau, within the tolerances.
     assert!(m("precursor_speed_rel_err") <= SPEED_TOL);

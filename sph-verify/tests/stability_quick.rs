@@ -6,6 +6,8 @@
 //! wave-speed errors (truncation errors of a few per cent) to two significant digits. Energy
 //! errors are at round-off level and only bounded.
 
+mod common;
+
 use std::collections::BTreeMap;
 
 use serde_json::{json, Value};
@@ -26,11 +28,7 @@ fn stability_quick_passes_and_matches_snapshot() {
     let r = run_in_temp_dir(&Stability, Tier::Quick).expect("the check runs");
     eprintln!("wall {:.1} s\n{}", t.elapsed().as_secs_f64(), r.markdown);
     assert!(r.pass, "{}", r.verdict);
-    let m = |k: &str| -> f64 {
-        *r.metrics
-            .get(k)
-            .unwrap_or_else(|| panic!("metric `{k}` missing; have {:?}", r.metrics.keys()))
-    };
+    let m = |k: &str| common::metric(&r, k);
     assert_eq!(m("bad_inputs_panicked"), 0.0);
     assert!(m("bad_inputs_tried") >= 100.0);
     assert!(

@@ -5,26 +5,19 @@
 //! Snapshot rounding (machine-stable): lengths and radii to 0.1 mm, relative errors to 2
 //! decimals, energy errors only as "below the tolerance".
 
+mod common;
+
 use std::collections::BTreeMap;
 
 use serde_json::{json, Value};
 use sph_verify::check::{run_in_temp_dir, Tier};
 use sph_verify::checks::taylor_anvil::{TaylorAnvil, ENERGY_TOL};
 
-fn round(x: f64, decimals: i32) -> Value {
-    let s = 10f64.powi(decimals);
-    json!((x * s).round() / s + 0.0)
-}
-
 #[test]
 fn taylor_anvil_quick_passes_and_matches_snapshot() {
     let r = run_in_temp_dir(&TaylorAnvil, Tier::Quick).expect("the check runs");
     assert!(r.pass, "{}", r.verdict);
-    let m = |k: &str| -> f64 {
-        *r.metrics
-            .get(k)
-            .unwrap_or_else(|| panic!("metric `{k}` missing; have {:?}", r.metrics.keys()))
-    };
+    let m = |k: &str| common::metric(&r, k);
     assert_eq!(m("runs_failed"), 0.0);
     assert!(m("energy_err_max") < ENERGY_TOL);
     for name in ["runs", "history"] {
@@ -52,10 +45,10 @@ fn taylor_anvil_quick_passes_and_matches_snapshot() {
             "final_radius_max_mm",
             "final_radius_centres_mm",
         ] {
-            snap.insert(k(name), round(m(&k(name)), 1));
+            snap.insert(k(name), common::round(m(&k(name)), 1));
         }
         for name in ["length_rel_err", "radius_rel_err"] {
-            snap.insert(k(name), round(m(&k(name)), 2));
+            snap.insert(k(name), common::round(m(&k(name)), 2));
         }
         snap.insert(k("energy_err_below_tol"), json!(m(&k("energy_err")) < ENERGY_TOL));
     }

@@ -7,6 +7,8 @@
 //! discrete model, tensor against scalar smoothing, energy change) are only bounded, not
 //! snapshotted.
 
+mod common;
+
 use std::collections::BTreeMap;
 
 use serde_json::{json, Value};
@@ -26,11 +28,7 @@ fn one_decimal(x: f64) -> Value {
 fn wave_speed_quick_passes_and_matches_snapshot() {
     let r = run_in_temp_dir(&WaveSpeed, Tier::Quick).expect("the check runs");
     assert!(r.pass, "{}", r.verdict);
-    let m = |k: &str| -> f64 {
-        *r.metrics
-            .get(k)
-            .unwrap_or_else(|| panic!("metric `{k}` missing; have {:?}", r.metrics.keys()))
-    };
+    let m = |k: &str| common::metric(&r, k);
     assert!(m("discrete_model_max_rel_dev") < 1e-6);
     assert!(m("tensor_vs_constant_max_rel_diff") < 1e-6);
     assert!(m("fpm_vs_gradient_only_lattice_max_rel_diff") < 1e-6);
