@@ -251,6 +251,9 @@ fn build_report(tier: Tier, plan: &[Sequence], runs: &[Outcome]) -> Result<Check
         let dx_um = 76.0 / seq.n as f64;
         let hws = seq.half_widths();
         let w_max = *hws.last().unwrap_or(&HW0);
+        // The round-trip bound: the narrowest plate whose round trip is later than the figure
+        // time (compared in 2D with the widest).
+        let bound = hws.iter().copied().find(|&w| round_trip(w) > fig_t);
         let _ = writeln!(md, "## {}D, dx = {} um\n", seq.dim, fmt_num(dx_um));
         for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
             let of_seq: Vec<&Outcome> = runs
@@ -342,14 +345,7 @@ fn build_report(tier: Tier, plan: &[Sequence], runs: &[Outcome]) -> Result<Check
                     pct(ch[2].0),
                     status,
                 ]);
-                // The round-trip bound (2D): the narrowest plate whose round trip is later
-                // than the figure time.
-                let is_bound = hws
-                    .iter()
-                    .copied()
-                    .find(|&w| round_trip(w) > fig_t)
-                    .is_some_and(|w| w == hw);
-                if seq.dim == 2 && is_bound && hw < w_max {
+                if seq.dim == 2 && bound == Some(hw) && hw < w_max {
                     let ok = complete && ch.iter().all(|c| c.0.is_some_and(|x| x <= BOUND_TOL));
                     bound_ok &= ok;
                     bound_lines.push(format!(
