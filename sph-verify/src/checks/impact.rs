@@ -54,10 +54,24 @@ const CASE_800: &str = include_str!("../../../cases/cylinder-impact-800-2d-tenso
 const CASE_200: &str = include_str!("../../../cases/cylinder-impact-200-2d-tensor.toml");
 const CASE_800_3D: &str = include_str!("../../../cases/cylinder-impact-800-3d-tensor.toml");
 const CASE_200_3D: &str = include_str!("../../../cases/cylinder-impact-200-3d-tensor.toml");
-/// Substrate half-width of the 3D runs (both speeds; see the 3D case files), m.
-const HALF_WIDTH_3D: f64 = 0.304e-3;
-/// The narrower substrate of the 3D width study (200 m/s), m.
-const HALF_WIDTH_3D_NARROW: f64 = 0.152e-3;
+/// Substrate half-width of the 3D 800 m/s runs (the 800 m/s 3D case files' plate), m.
+const HALF_WIDTH_3D_800: f64 = 0.304e-3;
+/// Substrate half-width of the 3D 200 m/s runs, m: the narrowest plate that check
+/// `impact_width` finds within 1 % of an edge-free ±2.4 mm plate at every output (crater, bar
+/// length, mushroom; 3D, dx = 15.2 um, both smoothings). The 3D 200 m/s case files carry the
+/// edge-free plate itself, which is too large for this check's finer runs.
+const HALF_WIDTH_3D_200: f64 = 0.6e-3;
+/// The narrower substrate of the 3D width study (200 m/s): the 800 m/s plate, about half, m.
+const HALF_WIDTH_3D_NARROW: f64 = 0.304e-3;
+
+/// Substrate half-width of the 3D runs at impact speed `v` (m/s), m.
+fn half_width_3d(v: u32) -> f64 {
+    if v == 800 {
+        HALF_WIDTH_3D_800
+    } else {
+        HALF_WIDTH_3D_200
+    }
+}
 
 /// The check.
 pub struct Impact;
@@ -192,7 +206,7 @@ impl Job {
     /// Substrate half-width, m.
     fn substrate_half_width(&self) -> f64 {
         self.half_width.unwrap_or(if self.dim == 3 {
-            HALF_WIDTH_3D
+            half_width_3d(self.speed.v)
         } else {
             self.speed.half_width
         })
@@ -1077,10 +1091,35 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
             }
             rep.metric(format!("{}_{label}_wall_seconds", s.key()), r.wall);
         }
-        let pair = match (sc.and_then(|r| r.at(s.fig_t)), te.and_then(|r| r.at(s.fig_t))) {
-            (Some(a), Some(b)) => Some((&a.m, &b.m)),
-            _ => None,
+        // The claims compare the finest resolution at which both runs reached the figure time
+        // (a run that failed at the finest one has no value there to compare).
+        let pair_at = |n: usize| {
+            let a = main_at(s.v, SmoothingKind::ConstantScalar, n).and_then(|r| r.at(s.fig_t))?;
+            let b = main_at(s.v, SmoothingKind::Tensor, n).and_then(|r| r.at(s.fig_t))?;
+            Some((&a.m, &b.m))
         };
+        let claim_n = ns.iter().copied().filter(|&n| pair_at(n).is_some()).max();
+        let pair = claim_n.and_then(pair_at);
+        // Said in every claim row compared below the finest resolution.
+        let claim_at = match claim_n {
+            Some(n) if n != finest => {
+                let failed: Vec<&str> = [("scalar", sc), ("tensor", te)]
+                    .into_iter()
+                    .filter(|(_, r)| r.and_then(|r| r.at(s.fig_t)).is_none())
+                    .map(|(l, _)| l)
+                    .collect();
+                format!(
+                    "at dx = {} um (the {} run did not reach the figure time at dx = {} um); ",
+                    fmt_num(76.0 / n as f64),
+                    failed.join(" and "),
+                    fmt_num(dx_um)
+                )
+            }
+            _ => String::new(),
+        };
+        if let Some(n) = claim_n {
+            rep.metric(format!("{}_claims_dx_um", s.key()), 76.0 / n as f64);
+        }
         // Does the comparison hold at every resolution?
         let every_dx = |name: &str, better: &dyn Fn(f64, f64) -> bool| -> String {
             let mut k = 0;
@@ -1170,7 +1209,10 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
                         f(x),
                         f(y),
                         verdict,
-                        format!("{extra}; tensor lower at {} resolutions", every_dx(name, &lt)),
+                        format!(
+                            "{claim_at}{extra}; tensor lower at {} resolutions",
+                            every_dx(name, &lt)
+                        ),
                     ]);
                 }
             } else {
@@ -1202,7 +1244,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
                         f(y),
                         verdict.to_owned(),
                         format!(
-                            "relative difference {}; within 10 % at {} resolutions",
+                            "{claim_at}relative difference {}; within 10 % at {} resolutions",
                             f(d),
                             every_dx(name, &close)
                         ),
@@ -1293,7 +1335,9 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
     // ---- claims ----
     md.push_str("## The paper's claims against our numbers\n\n");
     md.push_str(
-        "At the paper's figure times, finest resolution of the main study (paper-steel, fpm). \
+        "At the paper's figure times, at the finest resolution of the main study (paper-steel, \
+         fpm) where both the scalar and the tensor run reached the figure time (a note says so \
+         where that is not the finest). \
          \"yes\": tensor lower than 0.8 x scalar (for 200 m/s: within 10 %); \"no (opposite)\": \
          tensor above 1.25 x scalar; otherwise inconclusive. (200 m/s: mixing fractions both \
          below 1e-3 and symmetry both at round-off count as similar.) The last column says at how many \
@@ -1776,13 +1820,14 @@ fn three_d_section(
         md.push_str("(no 3D runs at this tier)\n\n");
         return;
     }
-    let hw = HALF_WIDTH_3D;
+    let (hw8, hw2) = (HALF_WIDTH_3D_800, HALF_WIDTH_3D_200);
     let _ = writeln!(
         md,
         "A steel cylinder (radius 38 um, length 190 um, axis z) on a free-standing square plate \
-         64 um thick (round(64 um / dx) rows) and {} mm wide (half-width {} mm), paper-steel, \
-         fpm, the same viscosity and CFL as in 2D; cases \
-         `cases/cylinder-impact-<speed>-3d-<smoothing>.toml`. Resolutions: 800 m/s N = {:?}, \
+         64 um thick (round(64 um / dx) rows), half-width {} mm at 800 m/s and {} mm at 200 m/s \
+         (the lattice rounds it up to whole columns), paper-steel, fpm, the same viscosity and \
+         CFL as in 2D; cases `cases/cylinder-impact-<speed>-3d-<smoothing>.toml` (the 200 m/s \
+         files carry a ±2.4 mm plate, which this check narrows). Resolutions: 800 m/s N = {:?}, \
          200 m/s N = {:?} (dx = 76 um / N); plain SPH (`none`, scalar h) at 800 m/s and the \
          width study at 200 m/s at the coarsest. Figures are the mid-plane slice: the particles \
          that started in the lattice layer nearest to y = 0 (a material slice, y_0 = 0 for odd \
@@ -1791,19 +1836,26 @@ fn three_d_section(
          impact zone at 38 um covers {} um by the figure time 0.03 us, so it has not reached \
          the edges ({} um < {} um); reflected and back it returns to the crater after \
          2 (W/2 - 38 um) / c_L = {} us, later than the last output 0.05 us. 200 m/s: by 0.55 us \
-         the wave covers {} mm, more than any affordable plate, so the argument is the crater \
-         region (the footprint and the mushroom lie within |x|, |y| < 60 um, a fifth of the \
-         half-width; what returns from the edges is elastic and of small amplitude), measured \
-         below by running the tensor case also on a plate half as wide.\n",
-        fmt_num(2.0 * hw * 1e3),
-        fmt_num(hw * 1e3),
+         the wave covers {} mm, and the round-trip bound (±2.4 mm, 400 000 particles at \
+         dx = 15.2 um) is affordable only at the coarsest 3D resolution. Check `impact_width` \
+         ran that edge-free plate and narrower ones at dx = 15.2 um: from ±{} mm on, every \
+         plate is within 1 % of it in crater depth, bar length and mushroom width at every \
+         output, both smoothings, and ±{} mm is not (that report gives the numbers). So the 200 m/s \
+         plate is ±{} mm; the width study below repeats that comparison inside this check (the \
+         tensor case also on the ±{} mm plate).\n",
+        fmt_num(hw8 * 1e3),
+        fmt_num(hw2 * 1e3),
         plan.n3d800,
         plan.n3d200,
         fmt_num(C_L * 0.03e-6 * 1e6),
         fmt_num((BAR_RADIUS + C_L * 0.03e-6) * 1e6),
-        fmt_num(hw * 1e6),
-        fmt_num(2.0 * (hw - BAR_RADIUS) / C_L * 1e6),
+        fmt_num(hw8 * 1e6),
+        fmt_num(2.0 * (hw8 - BAR_RADIUS) / C_L * 1e6),
         fmt_num(C_L * 0.55e-6 * 1e3),
+        fmt_num(hw2 * 1e3),
+        fmt_num(HALF_WIDTH_3D_NARROW * 1e3),
+        fmt_num(hw2 * 1e3),
+        fmt_num(HALF_WIDTH_3D_NARROW * 1e3),
     );
     let find = |v: u32, n: usize, f: &dyn Fn(&Job) -> bool| -> Option<&Outcome> {
         runs.iter()
@@ -1970,7 +2022,7 @@ fn three_d_section(
                     "**Width study** (200 m/s, tensor, dx = {} um): crater depth on plates of \
                      half-width {} mm and {} mm at every output.\n",
                     fmt_num(w.job.dx() * 1e6),
-                    fmt_num(HALF_WIDTH_3D * 1e3),
+                    fmt_num(HALF_WIDTH_3D_200 * 1e3),
                     fmt_num(HALF_WIDTH_3D_NARROW * 1e3)
                 );
                 let mut rows = Vec::new();
@@ -1993,10 +2045,10 @@ fn three_d_section(
                 md.push_str(&md_table(
                     &[
                         "t us",
-                        &format!("crater um, hw {} mm", fmt_num(HALF_WIDTH_3D * 1e3)),
+                        &format!("crater um, hw {} mm", fmt_num(HALF_WIDTH_3D_200 * 1e3)),
                         &format!("crater um, hw {} mm", fmt_num(HALF_WIDTH_3D_NARROW * 1e3)),
                         "relative difference",
-                        &format!("mushroom um, hw {} mm", fmt_num(HALF_WIDTH_3D * 1e3)),
+                        &format!("mushroom um, hw {} mm", fmt_num(HALF_WIDTH_3D_200 * 1e3)),
                         &format!("mushroom um, hw {} mm", fmt_num(HALF_WIDTH_3D_NARROW * 1e3)),
                     ],
                     &rows,
@@ -2016,13 +2068,11 @@ fn three_d_section(
                     fmt_num(worst),
                     at_fig.map_or("failed".to_owned(), fmt_num),
                     if worst <= 0.05 {
-                        "Halving the plate changes the crater by at most 5 %, so the standard \
-                         plate (twice as wide) is wide enough for the crater at this resolution."
+                        "Halving the plate changes the crater by at most 5 % at every output."
                     } else {
-                        "Halving the plate changes the crater by more than 5 %: the plate's \
-                         width (its inertia and the waves from its edges) matters for the crater \
-                         at 200 m/s, so the 3D crater depth is a property of this plate, not of \
-                         an infinite substrate."
+                        "Halving the plate changes the crater by more than 5 % at some output: \
+                         the narrow plate's edges act on the crater at 200 m/s (check \
+                         `impact_width` measures the standard plate against an edge-free one)."
                     }
                 );
             }

@@ -170,8 +170,9 @@ fn build_report(tier: Tier, plan: &[Sequence], runs: &[Outcome]) -> Result<Check
         "The paper's steel bar (radius 38 um) on the 64 um steel plate at 200 m/s, paper-steel, \
          fpm, the runs of check `impact` with only the plate's half-width W/2 varied: 0.15 mm \
          doubled. Why: the figure time is long (0.55 us) against the wave transit across a \
-         narrow plate, and the 3D runs of `impact` use a ±0.304 mm plate (a ±2.4 mm one has \
-         about 400 000 particles at dx = 15.2 um). A wave leaving the impact zone at |x| = 38 um \
+         narrow plate, and a ±2.4 mm plate has about 400 000 particles at dx = 15.2 um, too \
+         many for the finer 3D runs of `impact` (its 3D 200 m/s plate, ±0.6 mm, is the \
+         narrowest this check finds sufficient; it was ±0.304 mm before). A wave leaving the impact zone at |x| = 38 um \
          and reflected at an edge is back at the crater after the round trip 2 (W/2 - 38 um) / \
          c_L (c_L = {C_L} m/s); if that is later than the figure time, the edges cannot act on \
          the crater before it. The widest 2D plate (±4.8 mm) is beyond even the one-way bound \
