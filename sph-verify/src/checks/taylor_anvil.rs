@@ -5,7 +5,9 @@
 //!
 //! Full 3D (the solver has no axisymmetric mode). The scene is `cases/taylor-anvil-3d.toml`
 //! (compiled in) with `dx = R0 / n`, the smoothing (constant scalar, tensor; fpm correction)
-//! and the hourglass control varied here.
+//! and the hourglass control varied here. Standard and Full also refine the scalar run alone
+//! beyond the finest scalar/tensor pair (the tensor's step collapses with the kernel aspect
+//! ratio, so it cannot follow), to show where the radius of the discretised problem settles.
 //!
 //! Definitions (the wall is the plane z = 0, the bar axis is z):
 //! * `length` = `max z - min z + dx` over all particles: the distance between the outermost
@@ -24,6 +26,8 @@
 //!   protruding particle of the disc is not on a lattice axis, so `radius_max` overstates the
 //!   undeformed bar's radius (3.36 mm for R0 = 3.2 mm at R0/dx = 8) and that bias is stretched
 //!   with the foot. All three are reported at t = 0 too, so the lattice's own bias is visible.
+//! * `radius x R0/R(t=0)` ([`normalised_radius`]): the compared radius scaled by its own t = 0
+//!   reading, removing the lattice disc's area error; reported, not compared.
 //!
 //! Pass: every run completes with an energy-budget error `|E(t) - E(0)| / KE(0)` below
 //! [`ENERGY_TOL`] at every output; at Standard and Full also the validation target (length
@@ -246,6 +250,10 @@ struct Plan {
     ns: Vec<usize>,
     /// Resolutions of the hourglass-control runs (scalar and tensor).
     hg: Vec<usize>,
+    /// Finer resolutions run with scalar smoothing only (the tensor's step collapses with the
+    /// kernel aspect ratio, so only the scalar can be refined further): where the radius of
+    /// the problem settles.
+    scalar_only: Vec<usize>,
 }
 
 fn plan(tier: Tier) -> Plan {
@@ -253,14 +261,17 @@ fn plan(tier: Tier) -> Plan {
         Tier::Quick => Plan {
             ns: vec![2],
             hg: vec![],
+            scalar_only: vec![],
         },
         Tier::Standard => Plan {
             ns: vec![2, 3, 4],
             hg: vec![3],
+            scalar_only: vec![6],
         },
         Tier::Full => Plan {
             ns: vec![2, 3, 4, 6, 8],
             hg: vec![4, 6],
+            scalar_only: vec![12, 16],
         },
     }
 }
@@ -285,7 +296,25 @@ fn jobs(plan: &Plan) -> Vec<Job> {
             });
         }
     }
+    for &n in &plan.scalar_only {
+        v.push(Job {
+            n,
+            smoothing: SmoothingKind::ConstantScalar,
+            hourglass: None,
+        });
+    }
     v
+}
+
+/// The final radius scaled by the lattice's own reading of the undeformed bar,
+/// `R R0 / R(t = 0)`: removes the lattice disc's area error (a few per cent at coarse R0/dx),
+/// which the measured R carries from the start.
+fn normalised_radius(final_radius: f64, initial_radius: f64) -> f64 {
+    if initial_radius > 0.0 {
+        final_radius * R0 / initial_radius
+    } else {
+        f64::NAN
+    }
 }
 
 impl Check for TaylorAnvil {
@@ -339,7 +368,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
          (R0/dx = {:?} at this tier). Square lattice, h = 1.3 dx, fpm correction, CFL 0.3, \
          bulk viscosity linear 0.5, quadratic 1.0 (q = rho (0.5 c h |div v| + 1.0 h^2 \
          (div v)^2) in compression), compatible energy update. Hourglass control off, and on \
-         (alpha = {HOURGLASS_ALPHA}) at R0/dx = {:?}.\n\n\
+         (alpha = {HOURGLASS_ALPHA}) at R0/dx = {:?}.{}\n\n\
          Nominal step count: c_L = {} m/s, dt = 0.3 x 1.3 dx / (c_L + 227 m/s), so 80 us takes \
          {} steps at R0/dx = 4 with the initial h. Tensor smoothing shrinks h_min in the \
          compressed mushroom (the kernel aspect ratio grows to tens), so its real step is many \
@@ -350,6 +379,15 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
         RADIUS_BAND_MM.1,
         plan.ns,
         plan.hg,
+        if plan.scalar_only.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " Scalar smoothing alone also at R0/dx = {:?} (the tensor run's cost there is \
+                 out of reach: see the steps below).",
+                plan.scalar_only
+            )
+        },
         fmt_num(c_l),
         fmt_num((T_END / (0.3 * 1.3 * (R0 / 4.0) / (c_l + 227.0))).ceil()),
     );
@@ -371,7 +409,10 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
          radius of the contact face itself: it reads low where the rim is thinner than the slab \
          or the foot narrows within it, and high where the rim is thicker. `radius (half slab)`, \
          the same over z < min z + dx/2, shows how much it depends on the slab (see the \
-         caveats). \
+         caveats). `radius x R0/R(t=0)` = the radius scaled by the same measure's reading of \
+         the undeformed lattice bar, which removes the lattice disc's area error (a few per \
+         cent at coarse R0/dx) that the radius carries from the start; reported beside, not \
+         compared. \
          **`length` and `radius` are compared with the reference.** Beside them: `radius_max` = \
          the largest r in the same slab plus dx/2 (outermost centre plus half a spacing; the \
          measure this check compared until 2026-12-13) and `radius_centres` = the largest r. On \
@@ -413,8 +454,10 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             "final_radius_half_slab_mm",
             "final_radius_max_mm",
             "final_radius_centres_mm",
+            "final_radius_normalised_mm",
             "radius_rel_err",
             "radius_max_rel_err",
+            "radius_normalised_rel_err",
             "eps_p_max",
             "aspect_max",
             "energy_err",
@@ -476,8 +519,10 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             num(&|s| s.radius_half_slab * 1e3),
             num(&|s| s.radius_max * 1e3),
             num(&|s| s.radius_centres * 1e3),
+            num(&|s| normalised_radius(s.radius, o.initial.radius) * 1e3),
             num(&|s| rel(s.radius * 1e3, RADIUS_REF_MM)),
             num(&|s| rel(s.radius_max * 1e3, RADIUS_REF_MM)),
+            num(&|s| rel(normalised_radius(s.radius, o.initial.radius) * 1e3, RADIUS_REF_MM)),
             o.eps_p_max.into(),
             o.aspect_max.into(),
             o.energy_err().into(),
@@ -515,6 +560,8 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             f(&|s| s.radius_max * 1e3),
             f(&|s| 100.0 * rel(s.radius_max * 1e3, RADIUS_REF_MM)),
             f(&|s| s.radius_centres * 1e3),
+            f(&|s| normalised_radius(s.radius, o.initial.radius) * 1e3),
+            f(&|s| 100.0 * rel(normalised_radius(s.radius, o.initial.radius) * 1e3, RADIUS_REF_MM)),
             fmt_num(o.eps_p_max),
             fmt_num(o.aspect_max),
             fmt_num(o.energy_err()),
@@ -538,6 +585,8 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             "radius_max mm",
             "radius_max err %",
             "radius_centres mm",
+            "radius x R0/R(t=0) mm",
+            "its err %",
             "eps_p max",
             "aspect max",
             "energy err",
@@ -572,6 +621,10 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             );
             rep.metric(format!("{key}_final_radius_max_mm"), s.radius_max * 1e3);
             rep.metric(format!("{key}_final_radius_centres_mm"), s.radius_centres * 1e3);
+            rep.metric(
+                format!("{key}_final_radius_normalised_mm"),
+                normalised_radius(s.radius, o.initial.radius) * 1e3,
+            );
             rep.metric(format!("{key}_length_rel_err"), el);
             rep.metric(format!("{key}_radius_rel_err"), er);
             let met = el.abs() <= LENGTH_TARGET && er.abs() <= RADIUS_TARGET;
@@ -636,10 +689,10 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
         );
         // What the choice of measure does to the verdict, and the slab's influence.
         for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
-            let Some(s) = runs
+            let Some((o, s)) = runs
                 .iter()
                 .find(|(j, _)| j.n == finest && j.smoothing == sm && j.hourglass.is_none())
-                .and_then(|(_, o)| o.final_shape())
+                .and_then(|(_, o)| o.final_shape().map(|s| (o, s)))
             else {
                 continue;
             };
@@ -648,10 +701,11 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             } else {
                 "scalar"
             };
-            let (er, em, eh) = (
+            let (er, em, eh, en) = (
                 rel(s.radius * 1e3, RADIUS_REF_MM),
                 rel(s.radius_max * 1e3, RADIUS_REF_MM),
                 rel(s.radius_half_slab * 1e3, RADIUS_REF_MM),
+                rel(normalised_radius(s.radius, o.initial.radius) * 1e3, RADIUS_REF_MM),
             );
             let verdict = |e: f64| {
                 if e.abs() <= RADIUS_TARGET {
@@ -664,13 +718,16 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
                 md,
                 "The {name} radius target at R0/dx = {finest} is {} with the compared \
                  second-moment radius ({:+.1} %), {} with `radius_max` ({:+.1} %, the measure \
-                 compared until 2026-12-13) and {} with the half slab ({:+.1} %). ",
+                 compared until 2026-12-13), {} with the half slab ({:+.1} %) and {} with the \
+                 radius scaled by its t = 0 reading ({:+.1} %). ",
                 verdict(er),
                 100.0 * er,
                 verdict(em),
                 100.0 * em,
                 verdict(eh),
-                100.0 * eh
+                100.0 * eh,
+                verdict(en),
+                100.0 * en
             );
         }
         if ns.len() >= 2 {
@@ -690,6 +747,38 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
                 }
             }
         }
+        // The scalar-only refinement beyond the finest pair.
+        let mut sn: Vec<usize> = plan.scalar_only.iter().copied().filter(|&n| n > finest).collect();
+        sn.sort_unstable();
+        let mut prev = finest;
+        for &n in &sn {
+            match (
+                final_r(prev, SmoothingKind::ConstantScalar, false),
+                final_r(n, SmoothingKind::ConstantScalar, false),
+            ) {
+                (Some(ra), Some(rb)) => {
+                    let e = rel(rb, RADIUS_REF_MM);
+                    rep.metric(format!("scalar_r{n}_final_radius_mm"), rb);
+                    let _ = write!(
+                        md,
+                        "Refined further with scalar smoothing alone, the scalar radius changes by \
+                         {} % from R0/dx = {prev} to {n}, to {} mm ({:+.1} %, target {}). ",
+                        fmt_num(100.0 * (rb - ra) / RADIUS_REF_MM),
+                        fmt_num(rb),
+                        100.0 * e,
+                        if e.abs() <= RADIUS_TARGET {
+                            "met"
+                        } else {
+                            "not met"
+                        }
+                    );
+                }
+                _ => {
+                    let _ = write!(md, "The scalar-only run at R0/dx = {n} did not complete. ");
+                }
+            }
+            prev = n;
+        }
         for &n in &plan.hg {
             for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
                 if let (Some(r0), Some(r1)) = (final_r(n, sm, false), final_r(n, sm, true)) {
@@ -707,11 +796,32 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
                 }
             }
         }
-        md.push_str(
-            "So the radius is not converged at these resolutions: a target met here is \
-             agreement at one coarse resolution, not a converged validation; the length is less \
-             sensitive (the lattice's own t = 0 length is 1.2 % short of L0 at R0/dx = 3 and 4).\n\n",
-        );
+        // Converged here means: the tensor radius moved by less than 1 % of the reference over
+        // its last refinement.
+        let tensor_moves = if ns.len() >= 2 {
+            let (a, b) = (ns[ns.len() - 2], ns[ns.len() - 1]);
+            match (
+                final_r(a, SmoothingKind::Tensor, false),
+                final_r(b, SmoothingKind::Tensor, false),
+            ) {
+                (Some(ra), Some(rb)) => Some((rb - ra).abs() / RADIUS_REF_MM),
+                _ => None,
+            }
+        } else {
+            None
+        };
+        md.push_str(match tensor_moves {
+            Some(d) if d < 0.01 => {
+                "The tensor radius moved by less than 1 % over its last refinement; the length is \
+                 less sensitive to resolution than the radius.\n\n"
+            }
+            _ => {
+                "So the tensor radius is not converged at the resolutions it can afford: a \
+                 target met here is agreement at the finest affordable resolution, not a \
+                 converged validation; the length is less sensitive (the lattice's own t = 0 \
+                 length is 1.2 % short of L0 at R0/dx = 3 and 4).\n\n"
+            }
+        });
     }
 
     // Plots against dx and run time.
@@ -740,7 +850,12 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
     };
     let dx_of = |j: &Job, _: &Outcome| j.dx() * 1e3;
     let wall_of = |_: &Job, o: &Outcome| o.wall;
-    let dxs: Vec<f64> = plan.ns.iter().map(|&n| R0 / n as f64 * 1e3).collect();
+    let dxs: Vec<f64> = plan
+        .ns
+        .iter()
+        .chain(&plan.scalar_only)
+        .map(|&n| R0 / n as f64 * 1e3)
+        .collect();
     let (dlo, dhi) = (
         dxs.iter().copied().fold(f64::INFINITY, f64::min),
         dxs.iter().copied().fold(0.0, f64::max),
