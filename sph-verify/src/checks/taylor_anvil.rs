@@ -481,6 +481,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
     let mut failed = Vec::new();
     for (job, o) in runs {
         let fs = o.final_shape();
+        let scaled = |s: &Shape| normalised_radius(s.radius, o.initial.radius) * 1e3;
         let num = |f: &dyn Fn(&Shape) -> f64| -> Cell {
             fs.map_or(
                 Cell::Failed(o.error.clone().unwrap_or_else(|| "incomplete".into())),
@@ -519,10 +520,10 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             num(&|s| s.radius_half_slab * 1e3),
             num(&|s| s.radius_max * 1e3),
             num(&|s| s.radius_centres * 1e3),
-            num(&|s| normalised_radius(s.radius, o.initial.radius) * 1e3),
+            num(&scaled),
             num(&|s| rel(s.radius * 1e3, RADIUS_REF_MM)),
             num(&|s| rel(s.radius_max * 1e3, RADIUS_REF_MM)),
-            num(&|s| rel(normalised_radius(s.radius, o.initial.radius) * 1e3, RADIUS_REF_MM)),
+            num(&|s| rel(scaled(s), RADIUS_REF_MM)),
             o.eps_p_max.into(),
             o.aspect_max.into(),
             o.energy_err().into(),
@@ -560,8 +561,8 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             f(&|s| s.radius_max * 1e3),
             f(&|s| 100.0 * rel(s.radius_max * 1e3, RADIUS_REF_MM)),
             f(&|s| s.radius_centres * 1e3),
-            f(&|s| normalised_radius(s.radius, o.initial.radius) * 1e3),
-            f(&|s| 100.0 * rel(normalised_radius(s.radius, o.initial.radius) * 1e3, RADIUS_REF_MM)),
+            f(&scaled),
+            f(&|s| 100.0 * rel(scaled(s), RADIUS_REF_MM)),
             fmt_num(o.eps_p_max),
             fmt_num(o.aspect_max),
             fmt_num(o.energy_err()),
@@ -730,21 +731,25 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
                 100.0 * en
             );
         }
-        if ns.len() >= 2 {
-            let (a, b) = (ns[ns.len() - 2], ns[ns.len() - 1]);
-            for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
-                if let (Some(ra), Some(rb)) = (final_r(a, sm, false), final_r(b, sm, false)) {
-                    let _ = write!(
-                        md,
-                        "{} radius changes by {} % from R0/dx = {a} to {b}. ",
-                        if sm == SmoothingKind::Tensor {
-                            "The tensor"
-                        } else {
-                            "The scalar"
-                        },
-                        fmt_num(100.0 * (rb - ra) / RADIUS_REF_MM)
-                    );
-                }
+        // Change of the radius over the last refinement of the scalar/tensor pair, as a
+        // fraction of the reference: (coarser n, finer n, change).
+        let last_change = |sm: SmoothingKind| -> Option<(usize, usize, f64)> {
+            let [.., a, b] = ns[..] else { return None };
+            let (ra, rb) = (final_r(a, sm, false)?, final_r(b, sm, false)?);
+            Some((a, b, (rb - ra) / RADIUS_REF_MM))
+        };
+        for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
+            if let Some((a, b, d)) = last_change(sm) {
+                let _ = write!(
+                    md,
+                    "{} radius changes by {} % from R0/dx = {a} to {b}. ",
+                    if sm == SmoothingKind::Tensor {
+                        "The tensor"
+                    } else {
+                        "The scalar"
+                    },
+                    fmt_num(100.0 * d)
+                );
             }
         }
         // The scalar-only refinement beyond the finest pair.
@@ -798,30 +803,20 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
         }
         // Converged here means: the tensor radius moved by less than 1 % of the reference over
         // its last refinement.
-        let tensor_moves = if ns.len() >= 2 {
-            let (a, b) = (ns[ns.len() - 2], ns[ns.len() - 1]);
-            match (
-                final_r(a, SmoothingKind::Tensor, false),
-                final_r(b, SmoothingKind::Tensor, false),
-            ) {
-                (Some(ra), Some(rb)) => Some((rb - ra).abs() / RADIUS_REF_MM),
-                _ => None,
-            }
-        } else {
-            None
-        };
-        md.push_str(match tensor_moves {
-            Some(d) if d < 0.01 => {
-                "The tensor radius moved by less than 1 % over its last refinement; the length is \
+        md.push_str(
+            match last_change(SmoothingKind::Tensor).map(|(_, _, d)| d.abs()) {
+                Some(d) if d < 0.01 => {
+                    "The tensor radius moved by less than 1 % over its last refinement; the length is \
                  less sensitive to resolution than the radius.\n\n"
-            }
-            _ => {
-                "So the tensor radius is not converged at the resolutions it can afford: a \
+                }
+                _ => {
+                    "So the tensor radius is not converged at the resolutions it can afford: a \
                  target met here is agreement at the finest affordable resolution, not a \
                  converged validation; the length is less sensitive (the lattice's own t = 0 \
                  length is 1.2 % short of L0 at R0/dx = 3 and 4).\n\n"
-            }
-        });
+                }
+            },
+        );
     }
 
     // Plots against dx and run time.
