@@ -1,6 +1,8 @@
 //! Quick tier of the `taylor_anvil` check (copper Taylor bar on a rigid wall, 3D). The quick
-//! tier is a smoke test at R0/dx = 2: pass = every run completed with an energy-budget error
-//! below the tolerance; the validation targets are only required at Standard and Full.
+//! tier is a smoke test at R0/dx = 2: the check passes when every tensor run completed and
+//! every energy-budget error is below the tolerance (the validation targets are only required
+//! at Standard and Full); this test also requires the scalar run to complete, which the check
+//! itself counts as a finding when it does not.
 //!
 //! Snapshot rounding (machine-stable): lengths and radii to 0.1 mm, relative errors to 2
 //! decimals, energy errors only as "below the tolerance".

@@ -29,11 +29,14 @@
 //! * `radius x R0/R(t=0)` ([`normalised_radius`]): the compared radius scaled by its own t = 0
 //!   reading, removing the lattice disc's area error; reported, not compared.
 //!
-//! Pass: every run completes with an energy-budget error `|E(t) - E(0)| / KE(0)` below
-//! [`ENERGY_TOL`] at every output; at Standard and Full also the validation target (length
-//! within [`LENGTH_TARGET`] and radius within [`RADIUS_TARGET`] of the band centres) for the
-//! tensor run at the finest resolution of the tier. The quick tier is a smoke test (a very
-//! coarse bar, R0/dx = 2), not the validation.
+//! Pass ([`pass_policy`]): every tensor run (the method under test) completes; every run has
+//! an energy-budget error `|E(t) - E(0)| / KE(0)` below [`ENERGY_TOL`] at every output it
+//! reached; at Standard and Full also the validation target (length within [`LENGTH_TARGET`]
+//! and radius within [`RADIUS_TARGET`] of the band centres) for the tensor run at the finest
+//! resolution of the tier. A scalar run (the baseline) that stops on a solver guard is a
+//! finding, reported with step, time, particle and cause and counted in
+//! `runs_failed_baseline`, as in `impact`: the paper's claim is that scalar smoothing breaks
+//! down. The quick tier is a smoke test (a very coarse bar, R0/dx = 2), not the validation.
 
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -94,6 +97,18 @@ impl Job {
         }
         s
     }
+    /// Tensor smoothing is the method under test; constant scalar smoothing is the baseline
+    /// whose breakdown is a finding, not a failure of the check.
+    fn is_method(&self) -> bool {
+        self.smoothing == SmoothingKind::Tensor
+    }
+}
+
+/// The check's verdict: at least one run, no tensor (method) run failed, every energy-budget
+/// error below [`ENERGY_TOL`], and the validation target met where it is required. Failed
+/// scalar (baseline) runs do not enter: they are findings.
+fn pass_policy(runs: usize, method_failed: usize, energy_ok: bool, target_ok: bool) -> bool {
+    runs > 0 && method_failed == 0 && energy_ok && target_ok
 }
 
 /// Geometry of one state (m).
@@ -422,8 +437,12 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
     );
     let _ = writeln!(
         md,
-        "**Pass** = every run completes with energy-budget error |E(t) - E(0)| / KE(0) < \
-         {ENERGY_TOL:e} at every output{}.\n",
+        "**Pass** = every tensor run (the method under test) completes, and every run has an \
+         energy-budget error |E(t) - E(0)| / KE(0) < {ENERGY_TOL:e} at every output it \
+         reached{}. A scalar run (the baseline) that stops on a solver guard is a *finding*, not \
+         a failure of the check (as in `impact`: the paper's claim is that scalar smoothing \
+         breaks down); it is listed under *Failed runs* with step, time, particle and cause, \
+         shows \"failed\" in every table and CSV, and is counted in `runs_failed_baseline`.\n",
         if tier == Tier::Quick {
             "; the quick tier (R0/dx = 2) is a smoke test, not the validation: the targets are \
              reported but not required"
@@ -494,7 +513,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             Some(e) => format!("failed: {e}"),
         };
         if !o.completed() {
-            failed.push(format!("{} R0/dx={}", job.variant(), job.n));
+            failed.push((*job, status.clone()));
         }
         e_max = e_max.max(o.energy_err());
         table.push(vec![
@@ -597,6 +616,40 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
     ));
     md.push('\n');
 
+    let method_failed: Vec<&(Job, String)> = failed.iter().filter(|(j, _)| j.is_method()).collect();
+    let baseline_failed: Vec<&(Job, String)> = failed.iter().filter(|(j, _)| !j.is_method()).collect();
+    md.push_str("## Failed runs\n\n");
+    if failed.is_empty() {
+        md.push_str("None: every run reached t = 80 us.\n\n");
+    } else {
+        let frows: Vec<Vec<String>> = failed
+            .iter()
+            .map(|(j, st)| {
+                vec![
+                    j.variant(),
+                    j.n.to_string(),
+                    if j.is_method() {
+                        "method"
+                    } else {
+                        "baseline (finding)"
+                    }
+                    .to_owned(),
+                    st.clone(),
+                ]
+            })
+            .collect();
+        md.push_str(&md_table(&["variant", "R0/dx", "role", "status"], &frows));
+        let _ = writeln!(
+            md,
+            "\n{} of {} tensor runs failed (each fails the check), {} of {} scalar runs failed \
+             (findings).\n",
+            method_failed.len(),
+            runs.iter().filter(|(j, _)| j.is_method()).count(),
+            baseline_failed.len(),
+            runs.iter().filter(|(j, _)| !j.is_method()).count()
+        );
+    }
+
     // Headline metrics: finest completed main run per variant.
     let finest = plan.ns.iter().copied().max().unwrap_or(0);
     let mut target_lines = Vec::new();
@@ -647,8 +700,39 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             target_lines.push(format!("{key} (R0/dx = {finest}): run failed"));
         }
     }
+    // The scalar alone is refined beyond the finest pair: its target at the finest resolution
+    // it completes (reported; the check's target is the tensor's).
+    if let Some((j, s)) = runs
+        .iter()
+        .filter(|(j, _)| {
+            j.n > finest && j.smoothing == SmoothingKind::ConstantScalar && j.hourglass.is_none()
+        })
+        .filter_map(|(j, o)| o.final_shape().map(|s| (j, s)))
+        .max_by_key(|(j, _)| j.n)
+    {
+        let (l, r) = (s.length * 1e3, s.radius * 1e3);
+        let (el, er) = (rel(l, LENGTH_REF_MM), rel(r, RADIUS_REF_MM));
+        let met = el.abs() <= LENGTH_TARGET && er.abs() <= RADIUS_TARGET;
+        rep.metric("scalar_finest_completed_r0_over_dx", j.n as f64);
+        target_lines.push(format!(
+            "scalar, finest completed scalar-only run (R0/dx = {}): length {} mm ({:+.1} %), \
+             radius {} mm ({:+.1} %): target {} (reported, not required)",
+            j.n,
+            fmt_num(l),
+            100.0 * el,
+            fmt_num(r),
+            100.0 * er,
+            if met { "met" } else { "NOT met" },
+        ));
+    }
     rep.metric("runs_total", runs.len() as f64);
     rep.metric("runs_failed", failed.len() as f64);
+    rep.metric("runs_failed_method", method_failed.len() as f64);
+    rep.metric("runs_failed_baseline", baseline_failed.len() as f64);
+    rep.metric(
+        "runs_baseline",
+        runs.iter().filter(|(j, _)| !j.is_method()).count() as f64,
+    );
     rep.metric("energy_err_max", e_max);
     rep.metric("validation_target_met", if target_met { 1.0 } else { 0.0 });
     rep.metric("finest_r0_over_dx", finest as f64);
@@ -779,10 +863,65 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
                     );
                 }
                 _ => {
-                    let _ = write!(md, "The scalar-only run at R0/dx = {n} did not complete. ");
+                    let cause = runs
+                        .iter()
+                        .find(|(j, _)| {
+                            j.n == n && j.smoothing == SmoothingKind::ConstantScalar && j.hourglass.is_none()
+                        })
+                        .and_then(|(_, o)| o.error.clone())
+                        .unwrap_or_else(|| "incomplete".into());
+                    let _ = write!(
+                        md,
+                        "The scalar-only run at R0/dx = {n} did not complete ({cause}; a finding, \
+                         see *Failed runs*). "
+                    );
                 }
             }
             prev = n;
+        }
+        // Whether the scalar radius settles over all its completed resolutions (main and
+        // scalar-only): settled here means it moved by less than 1 % of the reference over
+        // its last completed refinement.
+        {
+            let mut all: Vec<usize> = plan.ns.iter().chain(&plan.scalar_only).copied().collect();
+            all.sort_unstable();
+            all.dedup();
+            let done: Vec<(usize, f64)> = all
+                .iter()
+                .filter_map(|&n| final_r(n, SmoothingKind::ConstantScalar, false).map(|r| (n, r)))
+                .collect();
+            let broke: Vec<usize> = all
+                .iter()
+                .copied()
+                .filter(|&n| n > done.last().map_or(0, |d| d.0))
+                .collect();
+            if let [.., (na, ra), (nb, rb)] = done[..] {
+                let d = (rb - ra) / RADIUS_REF_MM;
+                let _ = write!(
+                    md,
+                    "The scalar radius at R0/dx = {}: {} mm; {} ({} % over its last completed \
+                     refinement, R0/dx = {na} to {nb}){}. ",
+                    done.iter()
+                        .map(|d| d.0.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    done.iter().map(|d| fmt_num(d.1)).collect::<Vec<_>>().join(", "),
+                    if d.abs() < 0.01 {
+                        "it has settled"
+                    } else {
+                        "it is **not converged**"
+                    },
+                    fmt_num(100.0 * d),
+                    if broke.is_empty() {
+                        String::new()
+                    } else {
+                        format!(
+                            ", and the scalar run breaks down at R0/dx = {}",
+                            broke.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ")
+                        )
+                    }
+                );
+            }
         }
         for &n in &plan.hg {
             for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
@@ -810,7 +949,8 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
                  less sensitive to resolution than the radius.\n\n"
                 }
                 _ => {
-                    "So the tensor radius is not converged at the resolutions it can afford: a \
+                    "The tensor radius is not converged at the resolutions it can afford (it moved by \
+                 1 % or more over its last refinement): a \
                  target met here is agreement at the finest affordable resolution, not a \
                  converged validation; the length is less sensitive (the lattice's own t = 0 \
                  length is 1.2 % short of L0 at R0/dx = 3 and 4).\n\n"
@@ -974,11 +1114,35 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
 
     let energy_ok = e_max < ENERGY_TOL;
     let validation_needed = tier != Tier::Quick;
-    let pass = failed.is_empty() && energy_ok && (!validation_needed || target_met);
+    let pass = pass_policy(
+        runs.len(),
+        method_failed.len(),
+        energy_ok,
+        !validation_needed || target_met,
+    );
+    let list = |v: &[&(Job, String)]| {
+        v.iter()
+            .map(|(j, _)| format!("{} R0/dx={}", j.variant(), j.n))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let verdict = format!(
-        "{} of {} runs completed, energy error max {}{}; {}{}",
+        "{} of {} runs completed (tensor runs failed: {}{}; scalar runs failed: {}{}), energy \
+         error max {}{}; {}{}",
         runs.len() - failed.len(),
         runs.len(),
+        method_failed.len(),
+        if method_failed.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", list(&method_failed))
+        },
+        baseline_failed.len(),
+        if baseline_failed.is_empty() {
+            String::new()
+        } else {
+            format!(" ({}, findings)", list(&baseline_failed))
+        },
         fmt_num(e_max),
         if energy_ok { "" } else { " (above tolerance)" },
         target_lines.join("; "),
@@ -990,4 +1154,122 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
     );
     rep.verdict(pass, verdict);
     Ok(rep)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pass_policy_ignores_scalar_failures_only() {
+        assert!(pass_policy(16, 0, true, true));
+        assert!(
+            !pass_policy(16, 1, true, true),
+            "a tensor failure fails the check"
+        );
+        assert!(
+            !pass_policy(16, 0, false, true),
+            "an energy-budget error fails the check"
+        );
+        assert!(
+            !pass_policy(16, 0, true, false),
+            "a missed validation target fails the check"
+        );
+        assert!(!pass_policy(0, 0, true, true), "no runs");
+    }
+
+    #[test]
+    fn tensor_is_the_method_scalar_the_baseline() {
+        let mut j = Job {
+            n: 4,
+            smoothing: SmoothingKind::Tensor,
+            hourglass: Some(HOURGLASS_ALPHA),
+        };
+        assert!(j.is_method());
+        j.smoothing = SmoothingKind::ConstantScalar;
+        assert!(!j.is_method());
+    }
+
+    /// A synthetic outcome: the bar at t = 0 and, if `radius_mm` is given, every output to
+    /// 80 us with that final radius (length on the band centre); otherwise a solver failure
+    /// after the first output.
+    fn outcome(radius_mm: Option<f64>) -> Outcome {
+        let shape = |r: f64| Shape {
+            length: LENGTH_REF_MM * 1e-3,
+            length_centres: LENGTH_REF_MM * 1e-3,
+            radius: r,
+            radius_half_slab: r,
+            radius_max: r,
+            radius_centres: r,
+        };
+        let mut o = Outcome {
+            particles: 100,
+            steps: 10,
+            wall: 1.0,
+            initial: shape(R0),
+            dt_min: 1e-8,
+            ..Default::default()
+        };
+        match radius_mm {
+            Some(r) => {
+                for k in 1..=8 {
+                    o.history.push((k as f64 * 10e-6, shape(r * 1e-3), 1e-12));
+                }
+            }
+            None => {
+                o.history.push((10e-6, shape(R0), 1e-12));
+                o.error = Some("solver: step 7, t = 1.5e-5 s, particle 3: lost all neighbours".into());
+            }
+        }
+        o
+    }
+
+    #[test]
+    fn failed_scalar_only_run_is_a_reported_finding_not_a_failure() {
+        let plan = Plan {
+            ns: vec![2, 3],
+            hg: vec![],
+            scalar_only: vec![4, 6],
+        };
+        let runs: Vec<(Job, Outcome)> = jobs(&plan)
+            .into_iter()
+            .map(|j| {
+                let r = match (j.smoothing, j.n) {
+                    (SmoothingKind::Tensor, _) => Some(RADIUS_REF_MM),
+                    (_, 2) => Some(7.0),
+                    (_, 3) => Some(7.2),
+                    (_, 4) => Some(6.6),
+                    _ => None,
+                };
+                (j, outcome(r))
+            })
+            .collect();
+        let rep = build_report(Tier::Standard, &plan, &runs).expect("report");
+        assert!(rep.pass, "{}", rep.verdict);
+        let m = |k: &str| rep.metrics.get(k).copied();
+        assert_eq!(m("runs_failed"), Some(1.0));
+        assert_eq!(m("runs_failed_method"), Some(0.0));
+        assert_eq!(m("runs_failed_baseline"), Some(1.0));
+        assert_eq!(m("scalar_finest_completed_r0_over_dx"), Some(4.0));
+        let md = &rep.markdown;
+        assert!(md.contains("## Failed runs"), "{md}");
+        assert!(md.contains("particle 3: lost all neighbours"), "{md}");
+        assert!(md.contains("it is **not converged**"), "{md}");
+        assert!(md.contains("breaks down at R0/dx = 6"), "{md}");
+        assert!(
+            rep.verdict.contains("scalar R0/dx=6, findings"),
+            "{}",
+            rep.verdict
+        );
+
+        // The same failure in a tensor run fails the check.
+        let mut runs = runs;
+        let t = runs
+            .iter_mut()
+            .find(|(j, _)| j.is_method() && j.n == 2)
+            .expect("tensor run");
+        t.1 = outcome(None);
+        let rep = build_report(Tier::Standard, &plan, &runs).expect("report");
+        assert!(!rep.pass, "{}", rep.verdict);
+    }
 }
