@@ -513,7 +513,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             Some(e) => format!("failed: {e}"),
         };
         if !o.completed() {
-            failed.push((*job, status.clone()));
+            failed.push((*job, o.error.clone().unwrap_or_else(|| "incomplete".into())));
         }
         e_max = e_max.max(o.energy_err());
         table.push(vec![
@@ -616,6 +616,8 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
     ));
     md.push('\n');
 
+    let runs_method = runs.iter().filter(|(j, _)| j.is_method()).count();
+    let runs_baseline = runs.len() - runs_method;
     let method_failed: Vec<&(Job, String)> = failed.iter().filter(|(j, _)| j.is_method()).collect();
     let baseline_failed: Vec<&(Job, String)> = failed.iter().filter(|(j, _)| !j.is_method()).collect();
     md.push_str("## Failed runs\n\n");
@@ -634,7 +636,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
                         "baseline (finding)"
                     }
                     .to_owned(),
-                    st.clone(),
+                    format!("failed: {st}"),
                 ]
             })
             .collect();
@@ -644,9 +646,9 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             "\n{} of {} tensor runs failed (each fails the check), {} of {} scalar runs failed \
              (findings).\n",
             method_failed.len(),
-            runs.iter().filter(|(j, _)| j.is_method()).count(),
+            runs_method,
             baseline_failed.len(),
-            runs.iter().filter(|(j, _)| !j.is_method()).count()
+            runs_baseline
         );
     }
 
@@ -729,10 +731,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
     rep.metric("runs_failed", failed.len() as f64);
     rep.metric("runs_failed_method", method_failed.len() as f64);
     rep.metric("runs_failed_baseline", baseline_failed.len() as f64);
-    rep.metric(
-        "runs_baseline",
-        runs.iter().filter(|(j, _)| !j.is_method()).count() as f64,
-    );
+    rep.metric("runs_baseline", runs_baseline as f64);
     rep.metric("energy_err_max", e_max);
     rep.metric("validation_target_met", if target_met { 1.0 } else { 0.0 });
     rep.metric("finest_r0_over_dx", finest as f64);
@@ -862,18 +861,26 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
                         }
                     );
                 }
-                _ => {
-                    let cause = runs
-                        .iter()
-                        .find(|(j, _)| {
-                            j.n == n && j.smoothing == SmoothingKind::ConstantScalar && j.hourglass.is_none()
-                        })
-                        .and_then(|(_, o)| o.error.clone())
-                        .unwrap_or_else(|| "incomplete".into());
+                (None, Some(rb)) => {
+                    rep.metric(format!("scalar_r{n}_final_radius_mm"), rb);
                     let _ = write!(
                         md,
-                        "The scalar-only run at R0/dx = {n} did not complete ({cause}; a finding, \
-                         see *Failed runs*). "
+                        "The scalar-only run at R0/dx = {n} reaches {} mm ({:+.1} %; the run at \
+                         R0/dx = {prev} did not complete). ",
+                        fmt_num(rb),
+                        100.0 * rel(rb, RADIUS_REF_MM)
+                    );
+                }
+                (_, None) => {
+                    // Every incomplete run is in `failed`, with its cause.
+                    let cause = failed
+                        .iter()
+                        .find(|(j, _)| j.n == n && !j.is_method() && j.hourglass.is_none())
+                        .map_or("incomplete", |(_, c)| c.as_str());
+                    let _ = write!(
+                        md,
+                        "The scalar-only run at R0/dx = {n} did not complete ({cause}; a \
+                         finding, see *Failed runs*). "
                     );
                 }
             }
@@ -893,7 +900,7 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             let broke: Vec<usize> = all
                 .iter()
                 .copied()
-                .filter(|&n| n > done.last().map_or(0, |d| d.0))
+                .filter(|&n| done.iter().all(|d| d.0 != n))
                 .collect();
             if let [.., (na, ra), (nb, rb)] = done[..] {
                 let d = (rb - ra) / RADIUS_REF_MM;
@@ -1256,11 +1263,25 @@ mod tests {
         assert!(md.contains("particle 3: lost all neighbours"), "{md}");
         assert!(md.contains("it is **not converged**"), "{md}");
         assert!(md.contains("breaks down at R0/dx = 6"), "{md}");
+        assert!(md.contains("did not complete (solver: step 7"), "{md}");
+        assert!(md.contains("| failed: solver: step 7"), "{md}");
         assert!(
             rep.verdict.contains("scalar R0/dx=6, findings"),
             "{}",
             rep.verdict
         );
+
+        // A scalar-only run that completes after a coarser one failed is reported as reached.
+        let mut gap = runs.clone();
+        for (j, o) in gap.iter_mut().filter(|(j, _)| j.n >= 4) {
+            *o = outcome((j.n == 6).then_some(6.9));
+        }
+        let md = build_report(Tier::Standard, &plan, &gap)
+            .expect("report")
+            .markdown;
+        assert!(md.contains("R0/dx = 6 reaches 6.9 mm"), "{md}");
+        assert!(md.contains("R0/dx = 4 did not complete (solver"), "{md}");
+        assert!(md.contains("breaks down at R0/dx = 4."), "{md}");
 
         // The same failure in a tensor run fails the check.
         let mut runs = runs;
