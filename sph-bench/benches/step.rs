@@ -58,7 +58,7 @@ fn step_or_panic<const D: usize>(solver: &mut Solver<D>, name: &str) {
 
 /// Largest equivalent plastic strain and the fraction of particles that have yielded.
 fn plastic_summary<const D: usize>(s: &Solver<D>) -> (f64, f64) {
-    let pl = &s.state.plastic;
+    let pl = s.state.plastic_state().unwrap_or(&[]);
     let max = pl.iter().map(|p| p.eps_p).fold(0.0, f64::max);
     let yielded = pl.iter().filter(|p| p.eps_p > 0.0).count();
     (max, yielded as f64 / s.len() as f64)

@@ -42,6 +42,9 @@ pub struct HourglassControl<const D: usize> {
     e: Vec<Vect<D>>,
     a: Vec<Vect<D>>,
     b: Vec<Mat<D>>,
+    /// Per-particle share of the stored energy (summed in particle order, so the total does
+    /// not depend on the thread count).
+    energy: Vec<f64>,
 }
 
 impl<const D: usize> HourglassControl<D> {
@@ -94,6 +97,7 @@ impl<const D: usize> HourglassControl<D> {
             e: vec![Vect::<D>::zeros(); np],
             a: vec![Vect::<D>::zeros(); n],
             b: vec![Mat::<D>::zeros(); n],
+            energy: vec![0.0; n],
         }
     }
 
@@ -116,7 +120,7 @@ impl<const D: usize> HourglassControl<D> {
         let kappa = &self.kappa;
         // Per particle: F_i, then e_ij, a_i, B_i (writes only i's own pair slots).
         let mut e = std::mem::take(&mut self.e);
-        let energy: f64 = {
+        {
             let mut slices: Vec<&mut [Vect<D>]> = Vec::with_capacity(nl.len());
             let mut rest: &mut [Vect<D>] = &mut e;
             for i in 0..nl.len() {
@@ -128,8 +132,9 @@ impl<const D: usize> HourglassControl<D> {
                 .into_par_iter()
                 .zip(self.a.par_iter_mut())
                 .zip(self.b.par_iter_mut())
+                .zip(self.energy.par_iter_mut())
                 .enumerate()
-                .map(|(i, ((es, a), b))| {
+                .for_each(|(i, (((es, a), b), energy))| {
                     let off = nl.offsets[i];
                     let js = nl.of(i);
                     let mut f = Mat::<D>::zeros();
@@ -152,10 +157,9 @@ impl<const D: usize> HourglassControl<D> {
                     }
                     *a = ai;
                     *b = bi;
-                    en
-                })
-                .sum()
-        };
+                    *energy = en;
+                });
+        }
         self.e = e;
         let (e, a, b) = (&self.e, &self.a, &self.b);
         force.par_iter_mut().enumerate().for_each(|(n, fo)| {
@@ -168,7 +172,60 @@ impl<const D: usize> HourglassControl<D> {
             }
             *fo += acc;
         });
-        energy
+        self.energy.iter().sum()
+    }
+
+    /// Follow a re-sort of the particles (`new[k] = old[perm[k]]`, `inv[perm[k]] = k`): the
+    /// reference data move with their particles and keep each particle's pair order and each
+    /// transposed segment's order, so forces and powers are bit-identical to those computed
+    /// before the re-sort.
+    pub fn permute(&mut self, perm: &[usize], inv: &[usize]) {
+        let n = self.nl.len();
+        let np = self.nl.pairs();
+        let old = &self.nl;
+        let mut offsets = Vec::with_capacity(n + 1);
+        offsets.push(0usize);
+        // new pair index of each old pair
+        let mut pair_map = vec![0u32; np];
+        let mut j = Vec::with_capacity(np);
+        let mut gv0 = Vec::with_capacity(np);
+        let mut xref = Vec::with_capacity(np);
+        let mut kappa = Vec::with_capacity(np);
+        let mut e = Vec::with_capacity(np);
+        for &o in perm {
+            for p in old.offsets[o]..old.offsets[o + 1] {
+                pair_map[p] = j.len() as u32;
+                j.push(inv[old.j[p] as usize] as u32);
+                gv0.push(self.gv0[p]);
+                xref.push(self.xref[p]);
+                kappa.push(self.kappa[p]);
+                e.push(self.e[p]);
+            }
+            offsets.push(j.len());
+        }
+        let mut t_offsets = Vec::with_capacity(n + 1);
+        t_offsets.push(0usize);
+        let mut t_pair = Vec::with_capacity(np);
+        let mut t_owner = Vec::with_capacity(np);
+        for &o in perm {
+            for t in old.t_offsets[o]..old.t_offsets[o + 1] {
+                t_pair.push(pair_map[old.t_pair[t] as usize]);
+                t_owner.push(inv[old.t_owner[t] as usize] as u32);
+            }
+            t_offsets.push(t_pair.len());
+        }
+        self.nl.offsets = offsets;
+        self.nl.j = j;
+        self.nl.t_offsets = t_offsets;
+        self.nl.t_pair = t_pair;
+        self.nl.t_owner = t_owner;
+        self.gv0 = gv0;
+        self.xref = xref;
+        self.kappa = kappa;
+        self.e = e;
+        crate::sfc::apply_permutation(&mut self.a, perm);
+        crate::sfc::apply_permutation(&mut self.b, perm);
+        crate::sfc::apply_permutation(&mut self.energy, perm);
     }
 
     /// Per-particle power `P_i(v) = sum_j kappa_ij e_ij . (v_j - v_i - Lref_i X_ij)` with the

@@ -60,22 +60,27 @@ pub fn vtu_string<const D: usize>(solver: &Solver<D>) -> String {
     scalar(&mut s, "density", &mut p.rho.iter().cloned());
     scalar(&mut s, "mass", &mut p.m.iter().cloned());
     scalar(&mut s, "internal_energy", &mut st.u.iter().cloned());
-    scalar(&mut s, "pressure", &mut solver.pressure.iter().cloned());
-    scalar(&mut s, "viscous_pressure", &mut solver.q.iter().cloned());
+    scalar(&mut s, "pressure", &mut solver.pressure().iter().cloned());
+    let q = solver.viscous_pressure();
+    scalar(
+        &mut s,
+        "viscous_pressure",
+        &mut (0..n).map(|i| q.map_or(0.0, |q| q[i])),
+    );
     scalar(
         &mut s,
         "von_mises",
-        &mut (0..n).map(|i| st.s.get(i).map_or(0.0, von_mises_stress)),
+        &mut (0..n).map(|i| st.deviatoric_stress().map_or(0.0, |s| von_mises_stress(&s[i]))),
     );
     scalar(
         &mut s,
         "eps_p",
-        &mut (0..n).map(|i| st.plastic.get(i).map_or(0.0, |q| q.eps_p)),
+        &mut (0..n).map(|i| st.plastic_state().map_or(0.0, |q| q[i].eps_p)),
     );
     scalar(
         &mut s,
         "temperature",
-        &mut (0..n).map(|i| st.plastic.get(i).map_or(0.0, |q| q.temperature)),
+        &mut (0..n).map(|i| st.plastic_state().map_or(0.0, |q| q[i].temperature)),
     );
     scalar(&mut s, "h_min", &mut p.g.iter().map(smoothing::h_min));
     scalar(
@@ -86,10 +91,10 @@ pub fn vtu_string<const D: usize>(solver: &Solver<D>) -> String {
     scalar(
         &mut s,
         "neighbours",
-        &mut (0..n).map(|i| solver.op.nl.count(i) as f64),
+        &mut (0..n).map(|i| solver.neighbours().count(i) as f64),
     );
-    scalar(&mut s, "rcond", &mut solver.op.rcond.iter().cloned());
-    for (name, field) in [("velocity", &p.v), ("force", &solver.force)] {
+    scalar(&mut s, "rcond", &mut solver.operator().rcond.iter().cloned());
+    for (name, field) in [("velocity", &p.v[..]), ("force", solver.forces())] {
         let _ = writeln!(
             s,
             "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">"

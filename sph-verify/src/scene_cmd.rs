@@ -174,7 +174,7 @@ fn run_dim<const D: usize>(scene: &Scene, out_dir: &Path, progress: bool) -> Res
         "completed": err.is_none(),
         "error": err.as_ref().map(|e| e.to_string()),
         "energy_rel_err_max": if emax.is_finite() { serde_json::json!(emax) } else { serde_json::Value::Null },
-        "stages": solver.stages,
+        "plan": solver.plan_description(),
         "final": if last.total.is_finite() { serde_json::to_value(last).unwrap_or_default() } else { serde_json::Value::Null },
     });
     let mut files: Vec<(&str, String)> = vec![
@@ -185,7 +185,7 @@ fn run_dim<const D: usize>(scene: &Scene, out_dir: &Path, progress: bool) -> Res
         ),
     ];
     if err.is_some() {
-        if let Some(good) = &solver.last_good {
+        if let Some(good) = solver.last_good() {
             files.push(("last_good_state.csv", last_good_csv(good)));
         }
     }

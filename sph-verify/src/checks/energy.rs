@@ -587,10 +587,10 @@ fn solver_identity<const D: usize>(s: &Solver<D>) -> f64 {
     let mut b = 0.0;
     let mut scale = 0.0;
     for i in 0..v.len() {
-        let vf = v[i].dot(&s.force[i]);
+        let vf = v[i].dot(&s.forces()[i]);
         a += vf;
         scale += vf.abs();
-        let l = &s.l_cur[i];
+        let l = &s.velocity_gradient()[i];
         b += sv[i].dot(&((l + l.transpose()) * 0.5));
     }
     if scale > 0.0 {
@@ -657,7 +657,7 @@ fn run_one<const D: usize>(spec: &RunSpec) -> RunResult {
         let mut l = vec![Mat::<D>::zeros(); n];
         for (k, &id) in s.state.particles.id.iter().enumerate() {
             sv[id as usize] = s.stress_volume()[k];
-            l[id as usize] = s.l_cur[k];
+            l[id as usize] = s.velocity_gradient()[k];
         }
         (sv, l)
     };

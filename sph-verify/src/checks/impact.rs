@@ -443,9 +443,9 @@ fn run_dim<const D: usize>(job: &Job) -> Outcome {
             &p.id,
             &p.body,
             &x0_by_id,
-            &solver.pressure,
+            solver.pressure(),
             &aspect,
-            &solver.op.nl,
+            solver.neighbours(),
             nbr0,
             &geo,
         );
@@ -467,10 +467,9 @@ fn run_dim<const D: usize>(job: &Job) -> Outcome {
                 if in_slice[p.id[i] as usize] && in_window(&p.x[i], job) {
                     snap.xy.push((p.x[i][0] * 1e6, p.x[i][D - 1] * 1e6));
                     snap.body.push(f64::from(p.body[i]));
-                    snap.eps_p
-                        .push(solver.state.plastic.get(i).map_or(0.0, |s| s.eps_p));
+                    snap.eps_p.push(solver.state.eps_p(i));
                     snap.pressure
-                        .push(solver.pressure.get(i).copied().unwrap_or(0.0) * 1e-9);
+                        .push(solver.pressure().get(i).copied().unwrap_or(0.0) * 1e-9);
                 }
             }
             out.snapshot = Some(snap);

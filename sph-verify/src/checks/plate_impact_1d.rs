@@ -290,12 +290,8 @@ struct Profile {
 
 /// `P_x = p - s_xx` of particle `i` at the last force evaluation (viscous pressure excluded).
 fn longitudinal_stress(solver: &Solver<1>, i: usize) -> f64 {
-    let sxx = if solver.state.s.is_empty() {
-        0.0
-    } else {
-        solver.state.s[i][(0, 0)]
-    };
-    solver.pressure[i] - sxx
+    let sxx = solver.state.deviatoric_stress().map_or(0.0, |s| s[i][(0, 0)]);
+    solver.pressure()[i] - sxx
 }
 
 impl Profile {
@@ -309,11 +305,8 @@ impl Profile {
             out.stress.push(longitudinal_stress(solver, i));
             out.rho.push(p.rho[i]);
             out.u.push(0.5 * speed + p.v[i][0]);
-            out.sxx.push(if solver.state.s.is_empty() {
-                0.0
-            } else {
-                solver.state.s[i][(0, 0)]
-            });
+            out.sxx
+                .push(solver.state.deviatoric_stress().map_or(0.0, |s| s[i][(0, 0)]));
         }
         out
     }

@@ -252,8 +252,7 @@ fn run_job(job: &Job) -> Outcome {
     for i in 0..p.len() {
         if p.x[i][1].abs() < dx {
             out.side.push((p.x[i][0] * 1e3, p.x[i][2] * 1e3));
-            out.side_eps
-                .push(solver.state.plastic.get(i).map_or(0.0, |s| s.eps_p));
+            out.side_eps.push(solver.state.eps_p(i));
         }
     }
     out.steps = solver.state.step;

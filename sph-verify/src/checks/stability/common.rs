@@ -261,7 +261,7 @@ pub fn drive(
     }
     st.steps = solver.state.step;
     st.t = solver.state.t;
-    st.limited = solver.limited_total;
+    st.limited = solver.diagnostics().limited_total;
     st.fallbacks = solver.fallbacks_total;
     if !st.dt_min.is_finite() {
         st.dt_min = 0.0;

@@ -152,7 +152,7 @@ fn sample(s: &Solver<2>, dx: f64, n0: &[usize], interior: &[bool], w: &mut Worst
         dx,
         bar_radius: 0.0,
     };
-    let m = impact_metrics(&p.x, &p.id, &p.body, &x0, &s.pressure, &aspect, nl, 1.0, &geo);
+    let m = impact_metrics(&p.x, &p.id, &p.body, &x0, s.pressure(), &aspect, nl, 1.0, &geo);
     w.clump_fraction = w.clump_fraction.max(close as f64 / pairs.max(1) as f64);
     w.min_spacing = w.min_spacing.min(m.min_spacing);
     w.fragments = w.fragments.max(m.fragments);

@@ -1,0 +1,864 @@
+//! The variational elastic-plastic step (paper eq. 12-16, METHOD.md §3) and its time
+//! integrator (METHOD.md §5), assembled from the physics packages a scene declares
+//! ([`packages`]).
+//!
+//! **Integrator (kick-drift-kick with a compatible energy update).** With forces
+//! `F = -L^T(V sigma)` built at the current positions and stresses, each half kick
+//! `v -> v' = v + (dt/2) F / m` is paired with `m_i (u_i' - u_i) = (dt/2) S_i : L_i(v_bar)`,
+//! `S_i = V_i sigma_i`, `v_bar = (v + v')/2`, and by the adjoint identity
+//! `sum m (v'^2 - v^2)/2 = (dt/2) sum v_bar . F = -sum m (u' - u)`: kinetic plus internal
+//! energy is conserved to round-off, whatever the time step. The drift moves positions with
+//! `v^{n+1/2}`; density (`drho/dt = -rho tr L`, integrated exactly for a constant `L` over the
+//! step), and the packages' states (deviatoric stress, smoothing) advance with `L(v^{n+1/2})`.
+//! The `Explicit` energy update (`u += dt S^n : L(v^{n+1/2}) / m` once per step, with the
+//! stress at the start of the step) is kept only to show the difference: its energy error is
+//! first order in dt (measured by the `energy` check: order 1.00), because the kicks use the
+//! mean of the forces at both ends of the step while it books the start-of-step stress.
+//!
+//! The integrator owns what every scene has: the operator and its kernels, the time step
+//! (computed once per step: the packages vote, the smallest wins), the kicks, the drift of
+//! positions and densities, the Morton re-sort (the state's field registry and each package
+//! follow it), the guards and the diagnostics.
+
+mod config;
+pub mod fields;
+pub mod packages;
+
+pub use config::{ContactMode, EnergyUpdate, IsolatedParticles, SolverConfig, Viscosity};
+
+use nalgebra::Matrix3;
+use rayon::prelude::*;
+
+use crate::contact::Wall;
+use crate::diagnostics::{cross3, pad3, Diagnostics, FailureCause, SimulationError};
+use crate::domain::Domain;
+use crate::kernel::{CubicSpline, TensorKernel};
+use crate::linalg::{self, Mat, Vect};
+use crate::material::{Material, PlasticState};
+use crate::neighbours::{NeighbourList, VerletLists};
+use crate::operator::CorrectedOperator;
+use crate::particles::Particles;
+use crate::smoothing::{self, SmoothingModel};
+use fields::{FieldId, FieldRegistry};
+use packages::{Ctx, Plan};
+
+/// The evolving state: particles, specific internal energy, and the per-particle fields the
+/// packages register (deviatoric stress, plastic state, prescribed velocities, ...).
+#[derive(Clone, Debug, Default)]
+pub struct State<const D: usize> {
+    /// Positions, velocities, masses, densities, smoothing tensors, ids.
+    pub particles: Particles<D>,
+    /// Specific internal energy (J/kg).
+    pub u: Vec<f64>,
+    /// Fields registered by the packages (permuted, resized and copied with the state).
+    pub fields: FieldRegistry,
+    /// Time.
+    pub t: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// Work done on the system by prescribed particles and walls.
+    pub boundary_work: f64,
+}
+
+impl<const D: usize> State<D> {
+    /// A state at rest in stress with zero internal energy; `prescribed` gives each
+    /// particle's prescribed velocity (`None`: free; `Some(0)`: fixed), stored only if some
+    /// particle has one.
+    pub fn new(particles: Particles<D>, prescribed: Vec<Option<Vect<D>>>) -> Self {
+        let n = particles.len();
+        let mut fields = FieldRegistry::default();
+        if prescribed.len() == n {
+            packages::prescribed::Prescribed::store(&mut fields, prescribed);
+        }
+        Self {
+            particles,
+            u: vec![0.0; n],
+            fields,
+            t: 0.0,
+            step: 0,
+            boundary_work: 0.0,
+        }
+    }
+
+    /// The deviatoric stress (3x3 in every dimension), if some material has strength.
+    pub fn deviatoric_stress(&self) -> Option<&[Matrix3<f64>]> {
+        self.fields
+            .values::<Matrix3<f64>>(packages::strength::DEVIATORIC_STRESS)
+            .map(|v| &v[..])
+    }
+
+    /// The plastic internal variables, if some material is plastic.
+    pub fn plastic_state(&self) -> Option<&[PlasticState]> {
+        self.fields
+            .values::<PlasticState>(packages::strength::PLASTIC_STATE)
+            .map(|v| &v[..])
+    }
+
+    /// Equivalent plastic strain of particle `i` (0 without plasticity).
+    pub fn eps_p(&self, i: usize) -> f64 {
+        self.plastic_state().map_or(0.0, |p| p[i].eps_p)
+    }
+
+    /// The prescribed velocities (`None`: free), if some particle has one.
+    pub fn prescribed(&self) -> Option<&[Option<Vect<D>>]> {
+        self.fields
+            .values::<Option<Vect<D>>>(packages::prescribed::PRESCRIBED_VELOCITY)
+            .map(|v| &v[..])
+    }
+
+    fn permute(&mut self, perm: &[usize]) {
+        self.particles.permute(perm);
+        crate::sfc::apply_permutation(&mut self.u, perm);
+        self.fields.permute(perm);
+    }
+}
+
+/// Kernels, metrics, search radii and `h_min` of every particle. Built every step when the
+/// smoothing evolves; built once and only permuted when it is constant.
+#[derive(Default)]
+struct KernelCache<const D: usize> {
+    kernels: Vec<TensorKernel<D>>,
+    metric: Vec<Mat<D>>,
+    radius: Vec<f64>,
+    hmin: Vec<f64>,
+    /// The smoothing tensors never change (constant scalar smoothing).
+    fixed: bool,
+    built: bool,
+    /// How many times the kernels were built (a constant-smoothing run builds them once).
+    builds: u64,
+}
+
+impl<const D: usize> KernelCache<D> {
+    fn permute(&mut self, perm: &[usize]) {
+        use crate::sfc::apply_permutation as ap;
+        if self.built {
+            ap(&mut self.kernels, perm);
+            ap(&mut self.metric, perm);
+            ap(&mut self.radius, perm);
+            ap(&mut self.hmin, perm);
+        }
+    }
+}
+
+/// The solver: state, configuration, plan of packages, and the integrator's work arrays.
+pub struct Solver<const D: usize> {
+    /// Current state.
+    pub state: State<D>,
+    /// Configuration.
+    pub config: SolverConfig,
+    /// Material table (indexed by `particles.material`).
+    pub materials: Vec<Material>,
+    /// Domain (periodic axes).
+    pub domain: Domain<D>,
+    plan: Plan<D>,
+    op: CorrectedOperator<D>,
+    kc: KernelCache<D>,
+    vol: Vec<f64>,
+    /// Pressure-like part of the stress of the last force evaluation (EOS plus viscosity).
+    p_total: Vec<f64>,
+    /// `S_i = V_i sigma_i` of the last force evaluation.
+    sv: Vec<Mat<D>>,
+    force: Vec<Vect<D>>,
+    l_cur: Vec<Mat<D>>,
+    l_half: Vec<Mat<D>>,
+    l_tmp: Vec<Mat<D>>,
+    /// `v^{n+1/2}`, kept over the second half kick.
+    v_half: Vec<Vect<D>>,
+    had_neighbours: Vec<bool>,
+    prescribed: Option<FieldId<Option<Vect<D>>>>,
+    dt0: Option<f64>,
+    /// Last time step.
+    pub dt_last: f64,
+    /// Particle-steps with a correction fallback.
+    pub fallbacks_total: u64,
+    /// Times a particle lost all its neighbours and flew on (`IsolatedParticles::Ballistic`).
+    pub isolated_events: u64,
+    last_good: Option<State<D>>,
+    keep_last_good: bool,
+    /// Unfiltered gather lists (separable contact only).
+    full_nl: Option<NeighbourList>,
+    /// Candidate lists reused over steps (see `SolverConfig::neighbour_skin`).
+    pub verlet: VerletLists<D>,
+}
+
+/// Split borrow of the solver fields a package hook reads.
+macro_rules! ctx {
+    ($s:expr) => {
+        Ctx {
+            materials: &$s.materials,
+            domain: &$s.domain,
+            config: &$s.config,
+            hmin: &$s.kc.hmin,
+            vol: &$s.vol,
+            op: &$s.op,
+        }
+    };
+}
+
+impl<const D: usize> Solver<D> {
+    /// Set up a run: sort the particles along the Morton curve, build the plan of packages
+    /// the materials and configuration declare (each registers its fields), build the
+    /// operator and the first forces.
+    pub fn new(
+        mut state: State<D>,
+        materials: Vec<Material>,
+        domain: Domain<D>,
+        config: SolverConfig,
+    ) -> Result<Self, SimulationError> {
+        let n = state.particles.len();
+        let perm = crate::sfc::morton_order(&state.particles.x);
+        state.permute(&perm);
+        let mut plan = Plan::from_config(&config, &materials, &state, &[]);
+        for p in &mut plan.packages {
+            p.register(&mut state, &materials, &domain);
+        }
+        let prescribed = packages::prescribed::Prescribed::field(&state);
+        let skin = config.neighbour_skin;
+        let fixed = matches!(config.smoothing, SmoothingModel::ConstantScalar);
+        let mut solver = Self {
+            state,
+            op: CorrectedOperator {
+                config: config.operator,
+                ..Default::default()
+            },
+            config,
+            materials,
+            domain,
+            plan,
+            kc: KernelCache {
+                fixed,
+                ..Default::default()
+            },
+            vol: vec![0.0; n],
+            p_total: vec![0.0; n],
+            sv: vec![Mat::<D>::zeros(); n],
+            force: vec![Vect::<D>::zeros(); n],
+            l_cur: vec![Mat::<D>::zeros(); n],
+            l_half: vec![Mat::<D>::zeros(); n],
+            l_tmp: vec![Mat::<D>::zeros(); n],
+            v_half: Vec::new(),
+            had_neighbours: vec![],
+            prescribed,
+            dt0: None,
+            dt_last: 0.0,
+            fallbacks_total: 0,
+            isolated_events: 0,
+            last_good: None,
+            keep_last_good: true,
+            full_nl: None,
+            verlet: VerletLists::new(skin),
+        };
+        if solver.plan.has("penalties") && solver.separable() {
+            solver.full_nl = Some(NeighbourList::default());
+        }
+        solver.rebuild_operator();
+        solver.had_neighbours = (0..n).map(|i| solver.op.nl.count(i) > 1).collect();
+        let v = std::mem::take(&mut solver.state.particles.v);
+        solver.op.velocity_gradient(&v, &mut solver.l_cur);
+        solver.state.particles.v = v;
+        let l0 = solver.l_cur.clone();
+        solver.compute_forces(&l0)?;
+        Ok(solver)
+    }
+
+    fn separable(&self) -> bool {
+        let p = &self.state.particles;
+        self.config.contact == ContactMode::Separable && p.body.iter().any(|&b| b != p.body[0])
+    }
+
+    /// Add rigid frictionless walls (normals are normalised) and recompute the forces.
+    pub fn with_walls(mut self, walls: Vec<Wall<D>>) -> Result<Self, SimulationError> {
+        if walls.is_empty() {
+            return Ok(self);
+        }
+        let contact = self.full_nl.is_some();
+        let mut all = self.walls().to_vec();
+        all.extend(walls);
+        let pen = packages::penalty::Penalties::new(contact, all, self.config.contact_penalty);
+        match self.plan.packages.iter().position(|p| p.name() == "penalties") {
+            Some(k) => self.plan.packages[k] = Box::new(pen),
+            None => self.plan.packages.push(Box::new(pen)),
+        }
+        if contact {
+            let full = self.full_nl.take();
+            let ctx = ctx!(self);
+            for p in &mut self.plan.packages {
+                p.neighbours_updated(&self.state, &ctx, full.as_ref());
+            }
+            self.full_nl = full;
+        }
+        let l = self.l_cur.clone();
+        self.compute_forces(&l)?;
+        Ok(self)
+    }
+
+    /// The rigid walls.
+    pub fn walls(&self) -> &[Wall<D>] {
+        self.plan
+            .packages
+            .iter()
+            .find(|p| p.name() == "penalties")
+            .map_or(&[], |p| p.walls())
+    }
+
+    /// Do not keep copies of the state for the failure report.
+    pub fn discard_last_good(&mut self) {
+        self.keep_last_good = false;
+        self.last_good = None;
+    }
+
+    /// The last copy of the state kept for the failure report (see
+    /// `SolverConfig::last_good_every`): a state that passed every guard, at most
+    /// `last_good_every` steps before the current one; its `step` and `t` say which.
+    pub fn last_good(&self) -> Option<&State<D>> {
+        self.last_good.as_ref()
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.state.particles.len()
+    }
+
+    /// True if there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The plan: the packages this run calls, in order.
+    pub fn plan(&self) -> &Plan<D> {
+        &self.plan
+    }
+
+    /// How many times the per-particle kernels were built (once for constant smoothing).
+    pub fn kernel_builds(&self) -> u64 {
+        self.kc.builds
+    }
+
+    /// Advance one package's own state by `dt` with the current velocity gradient, outside
+    /// a step (for stage benchmarks); false if the plan has no package of that name.
+    pub fn advance_package(&mut self, name: &str, dt: f64) -> bool {
+        let Some(k) = self.plan.packages.iter().position(|p| p.name() == name) else {
+            return false;
+        };
+        let ctx = ctx!(self);
+        self.plan.packages[k].advance(&mut self.state, &ctx, &self.l_cur, dt);
+        true
+    }
+
+    /// `name: summary` of each package of the plan, in call order.
+    pub fn plan_description(&self) -> Vec<String> {
+        self.plan.describe()
+    }
+
+    /// Rebuild kernels (unless constant), neighbour lists and the corrected operator at the
+    /// current state.
+    fn rebuild_operator(&mut self) {
+        let k = CubicSpline;
+        let p = &self.state.particles;
+        let n = p.len();
+        self.vol.resize(n, 0.0);
+        self.vol
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, v)| *v = p.m[i] / p.rho[i]);
+        let kc = &mut self.kc;
+        if !(kc.fixed && kc.built && kc.kernels.len() == n) {
+            kc.kernels.resize(n, TensorKernel::new(&k, &Mat::<D>::identity()));
+            kc.metric.resize(n, Mat::<D>::zeros());
+            kc.radius.resize(n, 0.0);
+            kc.hmin.resize(n, 0.0);
+            kc.kernels
+                .par_iter_mut()
+                .zip(kc.metric.par_iter_mut())
+                .zip(kc.radius.par_iter_mut())
+                .zip(kc.hmin.par_iter_mut())
+                .enumerate()
+                .for_each(|(i, (((kern, met), rad), hmin))| {
+                    *kern = TensorKernel::new(&k, &p.g[i]);
+                    *met = kern.metric;
+                    // One eigen-solve per particle and step: the search radius
+                    // (`smoothing::search_radius`) and `h_min` (`smoothing::h_min`) from it.
+                    let e = smoothing::metric_eigenvalues(&p.g[i]);
+                    *rad = 2.0 / e[0].sqrt();
+                    *hmin = 1.0 / e[D - 1].sqrt();
+                });
+            kc.built = true;
+            kc.builds += 1;
+        }
+        if let Some(full) = &mut self.full_nl {
+            // The full lists only feed the per-body lists and the contact pairs: no transpose.
+            self.verlet
+                .update(&p.x, &self.kc.metric, &self.kc.radius, &self.domain, full, false);
+            crate::contact::same_body_lists(full, &p.body, &mut self.op.nl);
+        } else {
+            self.verlet.update(
+                &p.x,
+                &self.kc.metric,
+                &self.kc.radius,
+                &self.domain,
+                &mut self.op.nl,
+                true,
+            );
+        }
+        self.op
+            .rebuild(&p.x, &self.vol, &self.kc.kernels, &k, &self.domain);
+        self.fallbacks_total += self.op.fallbacks.total() as u64;
+        let ctx = ctx!(self);
+        for pkg in &mut self.plan.packages {
+            pkg.neighbours_updated(&self.state, &ctx, self.full_nl.as_ref());
+        }
+    }
+
+    /// Pressure (EOS and viscosity packages), `S = V sigma` with `sigma = -p_total I + s`,
+    /// the variational forces `F = -L^T(S)` (eq. 16, [`variational_forces`]) and the
+    /// packages' extra forces, at the current state; `l` is the velocity gradient the
+    /// viscosity sees.
+    fn compute_forces(&mut self, l: &[Mat<D>]) -> Result<(), SimulationError> {
+        let ctx = ctx!(self);
+        for pkg in &mut self.plan.packages {
+            if let Err((i, cause)) = pkg.pressure(&self.state, &ctx, l, &mut self.p_total) {
+                return Err(fail(&self.state, i, cause));
+            }
+        }
+        let st = &self.state;
+        let p = &st.particles;
+        let dev = self.plan.packages.iter().find_map(|pkg| pkg.deviatoric(st));
+        let pt = &self.p_total;
+        self.sv.par_iter_mut().enumerate().for_each(|(i, sv)| {
+            let vol = p.m[i] / p.rho[i];
+            let mut sigma = Mat::<D>::identity() * (-pt[i]);
+            if let Some(s) = dev {
+                sigma += linalg::block::<D>(&s[i]);
+            }
+            *sv = sigma * vol;
+        });
+        variational_forces(&self.op, &self.sv, &mut self.force);
+        for pkg in &mut self.plan.packages {
+            pkg.add_forces(&self.state, &ctx, &mut self.force);
+        }
+        Ok(())
+    }
+
+    /// Recompute the forces at the current state (positions, stresses, the velocity
+    /// gradient of the current velocities) and return them; the state is not advanced.
+    pub fn evaluate_forces(&mut self) -> Result<&[Vect<D>], SimulationError> {
+        self.rebuild_operator();
+        let v = std::mem::take(&mut self.state.particles.v);
+        self.op.velocity_gradient(&v, &mut self.l_cur);
+        self.state.particles.v = v;
+        let l = self.l_cur.clone();
+        self.compute_forces(&l)?;
+        Ok(&self.force)
+    }
+
+    /// The time step: fixed, or the smallest of the packages' votes (the EOS package's CFL
+    /// condition `cfl min_i h_min,i / (c_i + |v_i|)`).
+    pub fn time_step(&self) -> f64 {
+        if let Some(dt) = self.config.fixed_dt {
+            return dt;
+        }
+        let ctx = ctx!(self);
+        self.plan
+            .packages
+            .iter()
+            .map(|p| p.time_step(&self.state, &ctx))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// A half kick `v += (dt/2) F/m` for free particles (prescribed ones keep their
+    /// velocity); returns the boundary work: that of the external (penalty) forces on free
+    /// particles, `(dt/2) v_bar . F_ext` with `v_bar = v + (dt/4) F/m` booked before the
+    /// kick, and that of the prescribed particles, `-(dt/2) sum_prescribed v . (F - F_ext)`.
+    fn half_kick(&mut self, dt: f64) -> f64 {
+        let f_ext = self.plan.packages.iter().find_map(|p| p.external_force());
+        let pres = self.prescribed.map(|id| &self.state.fields.get(id)[..]);
+        let p = &mut self.state.particles;
+        let force = &self.force;
+        let free = |i: usize| pres.is_none_or(|pr| pr[i].is_none());
+        let mut w_ext = 0.0;
+        if let Some(fe) = f_ext {
+            for i in 0..p.len() {
+                if free(i) && fe[i] != Vect::<D>::zeros() {
+                    let vbar = p.v[i] + force[i] * (0.25 * dt / p.m[i]);
+                    w_ext += 0.5 * dt * vbar.dot(&fe[i]);
+                }
+            }
+        }
+        p.v.par_iter_mut().zip(&p.m).enumerate().for_each(|(i, (v, m))| {
+            if free(i) {
+                *v += force[i] * (0.5 * dt / m);
+            }
+        });
+        match pres {
+            Some(pr) => {
+                let mut w = w_ext;
+                for i in 0..p.len() {
+                    if pr[i].is_some() {
+                        let fe = f_ext
+                            .and_then(|f| f.get(i))
+                            .copied()
+                            .unwrap_or_else(Vect::<D>::zeros);
+                        w -= 0.5 * dt * p.v[i].dot(&(force[i] - fe));
+                    }
+                }
+                w
+            }
+            None => w_ext,
+        }
+    }
+
+    /// Per-particle power of the packages' stored-energy forces at the current velocities.
+    fn kick_power(&mut self, after: bool) {
+        let v = &self.state.particles.v;
+        for p in &mut self.plan.packages {
+            p.kick_power(v, after);
+        }
+    }
+
+    /// The packages' heating of one half kick.
+    fn heat(&mut self, dt: f64, explicit: bool) {
+        let st = &mut self.state;
+        for p in &self.plan.packages {
+            p.heat(dt, explicit, &st.particles.m, &mut st.u);
+        }
+    }
+
+    /// Compatible energy update of one half kick: `u += (dt/2) S : (L_a + L_b)/2 / m`.
+    fn energy_half(&mut self, dt: f64, la: &[Mat<D>], lb: &[Mat<D>]) {
+        let sv = &self.sv;
+        let m = &self.state.particles.m;
+        self.state.u.par_iter_mut().enumerate().for_each(|(i, u)| {
+            *u += 0.25 * dt * sv[i].dot(&(la[i] + lb[i])) / m[i];
+        });
+    }
+
+    /// One step of kick-drift-kick with the time step of [`Solver::time_step`]. On failure
+    /// the state is left as it was detected; [`Solver::last_good`] holds an earlier state.
+    pub fn step(&mut self) -> Result<f64, SimulationError> {
+        let dt = self.time_step();
+        self.step_dt(dt)
+    }
+
+    /// One step of length `dt` (guards: finite, positive, not collapsed).
+    fn step_dt(&mut self, dt: f64) -> Result<f64, SimulationError> {
+        if !dt.is_finite() || dt <= 0.0 {
+            return Err(fail(
+                &self.state,
+                usize::MAX,
+                FailureCause::NonFinite("time step"),
+            ));
+        }
+        let dt0 = *self.dt0.get_or_insert(dt);
+        if dt < self.config.dt_floor_fraction * dt0 {
+            return Err(fail(
+                &self.state,
+                usize::MAX,
+                FailureCause::TimeStepCollapse { dt, dt0 },
+            ));
+        }
+        let every = self.config.last_good_every;
+        if self.keep_last_good && every > 0 && self.state.step.is_multiple_of(every) {
+            match &mut self.last_good {
+                Some(s) => s.clone_from(&self.state),
+                None => self.last_good = Some(self.state.clone()),
+            }
+        }
+        let compatible = self.config.energy_update == EnergyUpdate::Compatible;
+
+        // First half kick, with forces at x^n.
+        if compatible {
+            self.kick_power(false);
+        }
+        let w1 = self.half_kick(dt);
+        let v = std::mem::take(&mut self.state.particles.v);
+        let mut l_half = std::mem::take(&mut self.l_half);
+        self.op.velocity_gradient(&v, &mut l_half);
+        self.state.particles.v = v;
+        if compatible {
+            let l_cur = std::mem::take(&mut self.l_cur);
+            self.energy_half(dt, &l_cur, &l_half);
+            self.l_cur = l_cur;
+            self.kick_power(true);
+            self.heat(dt, false);
+        } else {
+            self.kick_power(true);
+            self.heat(dt, true);
+            // Explicit: u += dt S^n : L^{n+1/2} / m.
+            let sv = &self.sv;
+            let m = &self.state.particles.m;
+            let lh = &l_half;
+            self.state.u.par_iter_mut().enumerate().for_each(|(i, u)| {
+                *u += dt * sv[i].dot(&lh[i]) / m[i];
+            });
+        }
+
+        // Drift and the packages' updates with L^{n+1/2}.
+        self.drift(dt, &l_half);
+        {
+            let ctx = ctx!(self);
+            for pkg in &mut self.plan.packages {
+                pkg.advance(&mut self.state, &ctx, &l_half, dt);
+            }
+        }
+        self.state.step += 1;
+        self.state.t += dt;
+        if self.config.resort_every > 0 && self.state.step.is_multiple_of(self.config.resort_every) {
+            let perm = crate::sfc::morton_order(&self.state.particles.x);
+            self.resort(&perm);
+            crate::sfc::apply_permutation(&mut l_half, &perm);
+        }
+        self.rebuild_operator();
+        self.compute_forces(&l_half)?;
+
+        // Second half kick, with forces at x^{n+1}; L(v^{n+1/2}) and L(v^{n+1}) at x^{n+1}
+        // in one pass over the pairs.
+        self.v_half.clone_from(&self.state.particles.v);
+        if compatible {
+            self.kick_power(false);
+        }
+        let w2 = self.half_kick(dt);
+        let v = std::mem::take(&mut self.state.particles.v);
+        let mut la = std::mem::take(&mut self.l_tmp);
+        let mut l_cur = std::mem::take(&mut self.l_cur);
+        self.op.velocity_gradient2(&self.v_half, &v, &mut la, &mut l_cur);
+        self.state.particles.v = v;
+        if compatible {
+            self.energy_half(dt, &la, &l_cur);
+            self.kick_power(true);
+            self.heat(dt, false);
+        }
+        self.state.boundary_work += w1 + w2;
+        self.l_cur = l_cur;
+        self.l_tmp = la;
+        self.l_half = l_half;
+        self.dt_last = dt;
+        self.check_state()?;
+        if self.config.isolated == IsolatedParticles::Ballistic {
+            // Count each loss once; a particle that meets others again is watched again.
+            for i in 0..self.len() {
+                let has = self.op.nl.count(i) > 1;
+                if self.had_neighbours[i] && !has {
+                    self.isolated_events += 1;
+                }
+                self.had_neighbours[i] = has;
+            }
+        }
+        Ok(dt)
+    }
+
+    /// Re-sort along the Morton curve: the state (with every registered field), the
+    /// integrator's per-particle arrays and each package follow the permutation.
+    fn resort(&mut self, perm: &[usize]) {
+        self.state.permute(perm);
+        self.verlet.invalidate();
+        crate::sfc::apply_permutation(&mut self.had_neighbours, perm);
+        self.kc.permute(perm);
+        let mut inv = vec![0usize; perm.len()];
+        for (k, &old) in perm.iter().enumerate() {
+            inv[old] = k;
+        }
+        for p in &mut self.plan.packages {
+            p.permute(perm, &inv);
+        }
+    }
+
+    /// Positions by `dt v^{n+1/2}`; density by `L^{n+1/2}`.
+    fn drift(&mut self, dt: f64, l: &[Mat<D>]) {
+        let domain = self.domain;
+        let p = &mut self.state.particles;
+        p.x.par_iter_mut().zip(&p.v).for_each(|(x, v)| {
+            *x += v * dt;
+            domain.wrap(x);
+        });
+        // Continuity: rho' = rho exp(-tr(L) dt), exact for a constant L over the step.
+        p.rho
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, r)| *r *= (-l[i].trace() * dt).exp());
+    }
+
+    /// Guards (METHOD.md §5.4): non-finite values, non-positive density, lost neighbours.
+    fn check_state(&self) -> Result<(), SimulationError> {
+        let p = &self.state.particles;
+        let st = &self.state;
+        let s = st.deviatoric_stress();
+        let bad = (0..p.len())
+            .into_par_iter()
+            .map(|i| {
+                if !p.x[i].iter().all(|v| v.is_finite()) {
+                    return Some((i, FailureCause::NonFinite("position")));
+                }
+                if !p.v[i].iter().all(|v| v.is_finite()) {
+                    return Some((i, FailureCause::NonFinite("velocity")));
+                }
+                if !p.rho[i].is_finite() {
+                    return Some((i, FailureCause::NonFinite("density")));
+                }
+                if p.rho[i] <= 0.0 {
+                    return Some((i, FailureCause::NonPositiveDensity(p.rho[i])));
+                }
+                if !st.u[i].is_finite() {
+                    return Some((i, FailureCause::NonFinite("internal energy")));
+                }
+                if let Some(s) = s {
+                    if !s[i].iter().all(|v| v.is_finite()) {
+                        return Some((i, FailureCause::NonFinite("stress")));
+                    }
+                }
+                if self.config.isolated == IsolatedParticles::Stop
+                    && self.had_neighbours[i]
+                    && self.op.nl.count(i) <= 1
+                {
+                    return Some((i, FailureCause::LostNeighbours));
+                }
+                None
+            })
+            .find_first(|e| e.is_some())
+            .flatten();
+        match bad {
+            Some((i, c)) => Err(fail(st, i, c)),
+            None => Ok(()),
+        }
+    }
+
+    /// Advance to time `t_end` (the last step is shortened to land on it), calling
+    /// `on_step` after every step. The time step is computed once per step.
+    pub fn advance_to(&mut self, t_end: f64, mut on_step: impl FnMut(&Self)) -> Result<(), SimulationError> {
+        while self.state.t < t_end * (1.0 - 1e-12) {
+            let mut dt = self.time_step();
+            let remaining = t_end - self.state.t;
+            if dt > remaining {
+                dt = remaining;
+            } else if dt > 0.5 * remaining && dt < remaining {
+                // Two nearly equal steps rather than a sliver at the end.
+                dt = 0.5 * remaining;
+            }
+            self.step_dt(dt)?;
+            on_step(self);
+        }
+        Ok(())
+    }
+
+    /// Diagnostics of the current state.
+    pub fn diagnostics(&self) -> Diagnostics {
+        let p = &self.state.particles;
+        let n = p.len();
+        let mut d = Diagnostics {
+            t: self.state.t,
+            step: self.state.step,
+            dt: self.dt_last,
+            rho_min: f64::INFINITY,
+            rho_max: f64::NEG_INFINITY,
+            neighbours_min: usize::MAX,
+            fallbacks: self.op.fallbacks.total(),
+            fallbacks_total: self.fallbacks_total,
+            isolated_events: self.isolated_events,
+            boundary_work: self.state.boundary_work,
+            ..Default::default()
+        };
+        let mut nsum = 0usize;
+        for i in 0..n {
+            let v = p.v[i];
+            let m = p.m[i];
+            d.kinetic += 0.5 * m * v.norm_squared();
+            d.internal += m * self.state.u[i];
+            let mv = pad3(&(v * m));
+            for k in 0..3 {
+                d.momentum[k] += mv[k];
+            }
+            let am = cross3(pad3(&p.x[i]), mv);
+            for k in 0..3 {
+                d.angular_momentum[k] += am[k];
+            }
+            d.rho_min = d.rho_min.min(p.rho[i]);
+            d.rho_max = d.rho_max.max(p.rho[i]);
+            let c = self.op.nl.count(i);
+            d.isolated += (c <= 1) as usize;
+            d.neighbours_min = d.neighbours_min.min(c);
+            d.neighbours_max = d.neighbours_max.max(c);
+            nsum += c;
+            d.v_max = d.v_max.max(v.norm());
+            d.aspect_max = d.aspect_max.max(smoothing::aspect_ratio(&p.g[i]));
+        }
+        for pkg in &self.plan.packages {
+            pkg.diagnostics(&self.state, &mut d);
+        }
+        d.neighbours_mean = if n > 0 { nsum as f64 / n as f64 } else { 0.0 };
+        d.total = d.kinetic + d.internal - d.boundary_work;
+        d
+    }
+
+    /// The neighbour lists at the current positions.
+    pub fn neighbours(&self) -> &NeighbourList {
+        &self.op.nl
+    }
+
+    /// The corrected operator at the current positions.
+    pub fn operator(&self) -> &CorrectedOperator<D> {
+        &self.op
+    }
+
+    /// Forces at the current positions and stresses (of the last force evaluation).
+    pub fn forces(&self) -> &[Vect<D>] {
+        &self.force
+    }
+
+    /// `L(v)` at the current positions and velocities.
+    pub fn velocity_gradient(&self) -> &[Mat<D>] {
+        &self.l_cur
+    }
+
+    /// EOS pressure of the last force evaluation.
+    pub fn pressure(&self) -> &[f64] {
+        self.plan
+            .get("eos")
+            .and_then(|p| p.scalar_output("pressure"))
+            .unwrap_or(&[])
+    }
+
+    /// Viscous pressure of the last force evaluation, if the plan has viscosity.
+    pub fn viscous_pressure(&self) -> Option<&[f64]> {
+        self.plan
+            .get("viscosity")
+            .and_then(|p| p.scalar_output("viscous_pressure"))
+    }
+
+    /// `S_i = V_i sigma_i` of the last force evaluation.
+    pub fn stress_volume(&self) -> &[Mat<D>] {
+        &self.sv
+    }
+
+    /// Cauchy stress of particle `i` (in-plane block) from the last force evaluation.
+    pub fn stress(&self, i: usize) -> Mat<D> {
+        self.sv[i] / self.state.particles.volume(i)
+    }
+}
+
+/// The variational forces, eq. 16: `F = -L^T(S)` with `S_i = V_i sigma_i`, the exact adjoint
+/// of the velocity-gradient operator `L` (METHOD.md §3.3), so that `sum_i v_i . F_i =
+/// -sum_i S_i : L_i(v)` for every velocity field.
+pub fn variational_forces<const D: usize>(
+    op: &CorrectedOperator<D>,
+    sv: &[Mat<D>],
+    force: &mut Vec<Vect<D>>,
+) {
+    force.resize(sv.len(), Vect::<D>::zeros());
+    op.apply_transpose(sv, force);
+    force.par_iter_mut().for_each(|f| *f = -*f);
+}
+
+fn fail<const D: usize>(state: &State<D>, i: usize, cause: FailureCause) -> SimulationError {
+    SimulationError {
+        step: state.step,
+        time: state.t,
+        particle: if i == usize::MAX {
+            u32::MAX
+        } else {
+            state.particles.id[i]
+        },
+        cause,
+    }
+}
+
+#[cfg(test)]
+mod tests;

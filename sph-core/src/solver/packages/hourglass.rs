@@ -1,0 +1,116 @@
+//! Hourglass control as a package (the numerics are in [`crate::hourglass`], METHOD.md §4.5):
+//! its reference pair data follow the particles on every re-sort (no private particle
+//! order), its forces are added after `-L^T(V sigma)`, and its power is booked into the
+//! internal energy per half kick, so the stored hourglass energy is part of `u`.
+
+use rayon::prelude::*;
+
+use super::{Ctx, Package};
+use crate::diagnostics::Diagnostics;
+use crate::domain::Domain;
+use crate::hourglass::HourglassControl;
+use crate::linalg::Vect;
+use crate::material::Material;
+use crate::solver::State;
+
+/// The hourglass-control package.
+pub struct Hourglass<const D: usize> {
+    alpha: f64,
+    control: Option<HourglassControl<D>>,
+    /// Power before (`pa`) and after (`pb`) the current half kick.
+    pa: Vec<f64>,
+    pb: Vec<f64>,
+    energy: f64,
+}
+
+impl<const D: usize> Hourglass<D> {
+    /// With coefficient `alpha`; the reference data are built at registration.
+    pub fn new(alpha: f64) -> Self {
+        Self {
+            alpha,
+            control: None,
+            pa: Vec::new(),
+            pb: Vec::new(),
+            energy: 0.0,
+        }
+    }
+}
+
+impl<const D: usize> Package<D> for Hourglass<D> {
+    fn name(&self) -> &'static str {
+        "hourglass"
+    }
+
+    fn summary(&self) -> String {
+        format!(
+            "hourglass control over the reference configuration, alpha = {}",
+            self.alpha
+        )
+    }
+
+    /// The reference configuration is the state at registration; the modulus is the shear
+    /// modulus, or the reference bulk modulus of a fluid.
+    fn register(&mut self, state: &mut State<D>, materials: &[Material], domain: &Domain<D>) {
+        let p = &state.particles;
+        let modulus: Vec<f64> = p
+            .material
+            .iter()
+            .map(|&m| {
+                let mat = &materials[m as usize];
+                let g = mat.strength.shear_modulus();
+                if g > 0.0 {
+                    g
+                } else {
+                    mat.eos.reference_bulk_modulus(mat.rho0)
+                }
+            })
+            .collect();
+        self.control = Some(HourglassControl::new(
+            &p.x,
+            &p.volumes(),
+            &p.g,
+            &modulus,
+            domain,
+            self.alpha,
+        ));
+        self.pa = vec![0.0; p.len()];
+        self.pb = vec![0.0; p.len()];
+    }
+
+    fn add_forces(&mut self, state: &State<D>, ctx: &Ctx<'_, D>, force: &mut [Vect<D>]) {
+        if let Some(hg) = &mut self.control {
+            self.energy = hg.add_forces(&state.particles.x, ctx.domain, force);
+        }
+    }
+
+    fn kick_power(&mut self, v: &[Vect<D>], after: bool) {
+        if let Some(hg) = &self.control {
+            hg.power(v, if after { &mut self.pb } else { &mut self.pa });
+        }
+    }
+
+    fn heat(&self, dt: f64, explicit: bool, m: &[f64], u: &mut [f64]) {
+        let (pa, pb) = (&self.pa, &self.pb);
+        if explicit {
+            u.par_iter_mut()
+                .enumerate()
+                .for_each(|(i, u)| *u += dt * pb[i] / m[i]);
+        } else {
+            u.par_iter_mut()
+                .enumerate()
+                .for_each(|(i, u)| *u += 0.25 * dt * (pa[i] + pb[i]) / m[i]);
+        }
+    }
+
+    fn permute(&mut self, perm: &[usize], inv: &[usize]) {
+        if let Some(hg) = &mut self.control {
+            hg.permute(perm, inv);
+        }
+        crate::sfc::apply_permutation(&mut self.pa, perm);
+        crate::sfc::apply_permutation(&mut self.pb, perm);
+    }
+
+    fn diagnostics(&self, _state: &State<D>, d: &mut Diagnostics) {
+        d.hourglass_energy = self.energy;
+    }
+}

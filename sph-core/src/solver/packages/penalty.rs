@@ -1,0 +1,149 @@
+//! Contact between separable bodies and rigid walls as one package (the penalties are in
+//! [`crate::contact`], METHOD.md §4.7). Both add to one external force `f_ext`, whose work the
+//! integrator books as boundary work; they share the per-particle spacing and stiffness,
+//! which is computed only for the particles a pair or a wall touches.
+
+use rayon::prelude::*;
+
+use super::{Ctx, Package};
+use crate::contact::{self, Wall};
+use crate::diagnostics::Diagnostics;
+use crate::linalg::Vect;
+use crate::neighbours::NeighbourList;
+use crate::solver::State;
+
+/// The penalty package: separable contact (if bodies are separable) and rigid walls.
+pub struct Penalties<const D: usize> {
+    contact: bool,
+    walls: Vec<Wall<D>>,
+    kappa: f64,
+    pairs: Vec<(u32, u32)>,
+    spacing: Vec<f64>,
+    stiffness: Vec<f64>,
+    f_ext: Vec<Vect<D>>,
+    energy: f64,
+}
+
+impl<const D: usize> Penalties<D> {
+    /// Contact on or off, the walls (normals are normalised) and the penalty scale `kappa`.
+    pub fn new(contact: bool, walls: Vec<Wall<D>>, kappa: f64) -> Self {
+        let walls = walls
+            .into_iter()
+            .map(|w| Wall {
+                point: w.point,
+                normal: w.normal.normalize(),
+            })
+            .collect();
+        Self {
+            contact,
+            walls,
+            kappa,
+            pairs: Vec::new(),
+            spacing: Vec::new(),
+            stiffness: Vec::new(),
+            f_ext: Vec::new(),
+            energy: 0.0,
+        }
+    }
+}
+
+/// Particle spacing `l = V^(1/D)`, `V = m / rho`.
+fn spacing_of<const D: usize>(state: &State<D>, i: usize) -> f64 {
+    let p = &state.particles;
+    (p.m[i] / p.rho[i]).powf(1.0 / D as f64)
+}
+
+impl<const D: usize> Package<D> for Penalties<D> {
+    fn name(&self) -> &'static str {
+        "penalties"
+    }
+
+    fn summary(&self) -> String {
+        let mut parts = Vec::new();
+        if self.contact {
+            parts.push("separable contact between bodies".to_string());
+        }
+        if !self.walls.is_empty() {
+            parts.push(format!("{} rigid frictionless wall(s)", self.walls.len()));
+        }
+        format!("{}, penalty scale {}", parts.join(" and "), self.kappa)
+    }
+
+    fn neighbours_updated(&mut self, state: &State<D>, ctx: &Ctx<'_, D>, full: Option<&NeighbourList>) {
+        if let (true, Some(full)) = (self.contact, full) {
+            let p = &state.particles;
+            let spacing: Vec<f64> = ctx.vol.iter().map(|v| v.powf(1.0 / D as f64)).collect();
+            contact::contact_pairs(full, &p.x, &p.body, &spacing, ctx.domain, &mut self.pairs);
+        }
+    }
+
+    /// Penalty forces into `f_ext` (kept for the work booking) and added to `force`.
+    fn add_forces(&mut self, state: &State<D>, ctx: &Ctx<'_, D>, force: &mut [Vect<D>]) {
+        let p = &state.particles;
+        let n = p.len();
+        self.spacing.resize(n, 0.0);
+        self.stiffness.resize(n, 0.0);
+        // Spacing of every particle (walls test it); stiffness, which needs the sound
+        // speed, only where a pair or a wall acts.
+        self.spacing
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, l)| *l = spacing_of(state, i));
+        let kappa = self.kappa;
+        let stiffness_of = |i: usize, l: f64| {
+            let c = ctx.materials[p.material[i] as usize].longitudinal_sound_speed(p.rho[i], state.u[i]);
+            contact::stiffness::<D>(kappa, p.rho[i], c, l)
+        };
+        for &(i, j) in &self.pairs {
+            for k in [i as usize, j as usize] {
+                self.stiffness[k] = stiffness_of(k, self.spacing[k]);
+            }
+        }
+        for w in &self.walls {
+            for i in 0..n {
+                if (p.x[i] - w.point).dot(&w.normal) < 0.5 * self.spacing[i] {
+                    self.stiffness[i] = stiffness_of(i, self.spacing[i]);
+                }
+            }
+        }
+        self.f_ext.clear();
+        self.f_ext.resize(n, Vect::<D>::zeros());
+        let mut e = 0.0;
+        if self.contact {
+            e += contact::add_pair_penalty(
+                &self.pairs,
+                &p.x,
+                &self.spacing,
+                &self.stiffness,
+                ctx.domain,
+                &mut self.f_ext,
+            );
+        }
+        if !self.walls.is_empty() {
+            e +=
+                contact::add_wall_penalty(&self.walls, &p.x, &self.spacing, &self.stiffness, &mut self.f_ext);
+        }
+        self.energy = e;
+        for (f, fe) in force.iter_mut().zip(&self.f_ext) {
+            *f += fe;
+        }
+    }
+
+    fn walls(&self) -> &[Wall<D>] {
+        &self.walls
+    }
+
+    fn external_force(&self) -> Option<&[Vect<D>]> {
+        Some(&self.f_ext)
+    }
+
+    fn permute(&mut self, perm: &[usize], _inv: &[usize]) {
+        if !self.f_ext.is_empty() {
+            crate::sfc::apply_permutation(&mut self.f_ext, perm);
+        }
+    }
+
+    fn diagnostics(&self, _state: &State<D>, d: &mut Diagnostics) {
+        d.penalty_energy = self.energy;
+    }
+}

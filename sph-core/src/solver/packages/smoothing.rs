@@ -1,0 +1,60 @@
+//! Smoothing evolution (METHOD.md §2.2): the density-scaled scalar `h = eta (m/rho)^(1/D)`
+//! or the paper's tensor, eq. 18 (`dG/dt = -G L`), optionally with the anisotropy limiter.
+//! Constant scalar smoothing has no package: its kernels are built once and only permuted.
+
+use rayon::prelude::*;
+
+use super::{Ctx, Package};
+use crate::diagnostics::Diagnostics;
+use crate::linalg::Mat;
+use crate::smoothing::SmoothingModel;
+use crate::solver::State;
+
+/// Evolves every particle's smoothing tensor `g` in the drift.
+pub struct SmoothingEvolution {
+    model: SmoothingModel,
+    /// Particle-steps in which the limiter acted.
+    limited_total: u64,
+}
+
+impl SmoothingEvolution {
+    /// The package for `model`, or `None` for constant smoothing.
+    pub fn new(model: SmoothingModel) -> Option<Self> {
+        (!matches!(model, SmoothingModel::ConstantScalar)).then_some(Self {
+            model,
+            limited_total: 0,
+        })
+    }
+}
+
+impl<const D: usize> Package<D> for SmoothingEvolution {
+    fn name(&self) -> &'static str {
+        "smoothing"
+    }
+
+    fn summary(&self) -> String {
+        match self.model {
+            SmoothingModel::ConstantScalar => "constant scalar".into(),
+            SmoothingModel::DensityScaled { eta } => format!("density-scaled scalar, h/dx = {eta}"),
+            SmoothingModel::Tensor => "tensor, eq. 18 (dG/dt = -G L)".into(),
+            SmoothingModel::TensorLimited(l) => format!("tensor, eq. 18, with limiter {l:?}"),
+        }
+    }
+
+    fn advance(&mut self, state: &mut State<D>, _ctx: &Ctx<'_, D>, l: &[Mat<D>], dt: f64) {
+        let model = self.model;
+        let p = &mut state.particles;
+        let m = &p.m;
+        let rho = &p.rho;
+        let limited: u64 =
+            p.g.par_iter_mut()
+                .enumerate()
+                .map(|(i, g)| model.update(g, &l[i], dt, m[i], rho[i]) as u64)
+                .sum();
+        self.limited_total += limited;
+    }
+
+    fn diagnostics(&self, _state: &State<D>, d: &mut Diagnostics) {
+        d.limited_total = self.limited_total;
+    }
+}
