@@ -1,0 +1,556 @@
+//! Filling the bodies with lattices and the checks that need the particles; the initial
+//! state for the solver.
+
+use std::collections::HashMap;
+
+use super::validate::{fmt_point, num};
+use super::{Scene, SceneError, AXES};
+use crate::domain::Domain;
+use crate::geometry::{self, BOUNDARY_TOLERANCE, MAX_LATTICE_POINTS};
+use crate::linalg::Vect;
+use crate::material::Material;
+use crate::particles::Particles;
+
+/// The particles a scene describes, ready for the solver.
+#[derive(Clone, Debug)]
+pub struct InitialState<const D: usize> {
+    /// Particles in body order, each body in lattice order (`x` fastest); `id` = index.
+    pub particles: Particles<D>,
+    /// Per particle: `None` = free; `Some(v)` = prescribed velocity (`Some(0)` for fixed).
+    pub prescribed: Vec<Option<Vect<D>>>,
+    /// Body names, indexed by the particles' body id.
+    pub body_names: Vec<String>,
+    /// Materials, indexed by the particles' material id (each named as in the scene).
+    pub materials: Vec<Material>,
+    /// The domain (periodic axes).
+    pub domain: Domain<D>,
+}
+
+/// The particles of a scene before they become `Particles<D>`.
+pub(super) struct Filled {
+    x: Vec<[f64; 3]>,
+    body: Vec<u32>,
+    prescribed: Vec<Option<Vec<f64>>>,
+}
+
+impl Scene {
+    /// Fill the bodies and run the checks that need the particles. Assumes `check_fields`.
+    pub(super) fn fill(&self) -> Result<Filled, SceneError> {
+        let dim = self.dimension;
+        let dx = self.discretisation.dx;
+        let lattice = self.discretisation.lattice;
+        let tol = BOUNDARY_TOLERANCE * dx;
+
+        let mut x = Vec::new();
+        let mut body = Vec::new();
+        let mut first = Vec::with_capacity(self.bodies.len() + 1);
+        for (i, b) in self.bodies.iter().enumerate() {
+            first.push(x.len());
+            let pts = geometry::fill(lattice, dim, dx, &b.shapes)
+                .map_err(|r| self.err(format!("bodies[{i}].shapes"), format!("body `{}`: {r}", b.name)))?;
+            if pts.is_empty() {
+                let (lo, hi) = geometry::union_bounding_box(&b.shapes, dim).unwrap_or_default();
+                return Err(self.err(
+                    format!("bodies[{i}].shapes"),
+                    format!(
+                        "body `{}`: no lattice point of spacing dx = {} falls inside (bounding \
+                         box {} to {}; a {} lattice puts points at cell centres, so every extent \
+                         must be at least about dx)",
+                        b.name,
+                        num(dx),
+                        fmt_point(&lo, dim),
+                        fmt_point(&hi, dim),
+                        lattice.name()
+                    ),
+                ));
+            }
+            if (x.len() + pts.len()) as f64 > MAX_LATTICE_POINTS {
+                return Err(self.err(
+                    "discretisation.dx",
+                    format!(
+                        "the bodies would hold more than {MAX_LATTICE_POINTS:e} particles at dx = {}",
+                        num(dx)
+                    ),
+                ));
+            }
+            for (k, iv) in self.domain.periodic.iter().enumerate().take(dim) {
+                let Some((lo, hi)) = *iv else { continue };
+                if let Some(p) = pts.iter().find(|p| p[k] < lo - tol || p[k] > hi + tol) {
+                    return Err(self.err(
+                        format!("bodies[{i}].shapes"),
+                        format!(
+                            "body `{}` has a particle at {} outside the periodic interval \
+                             domain.periodic.{} = [{}, {}]",
+                            b.name,
+                            fmt_point(p, dim),
+                            AXES[k],
+                            num(lo),
+                            num(hi)
+                        ),
+                    ));
+                }
+            }
+            body.extend(std::iter::repeat_n(i as u32, pts.len()));
+            x.extend(pts);
+        }
+        first.push(x.len());
+
+        self.check_overlaps(&x, &body)?;
+
+        for (k, w) in self.walls.iter().enumerate() {
+            let behind = x.iter().position(|p| {
+                let s: f64 = (0..dim).map(|c| (p[c] - w.point[c]) * w.normal[c]).sum();
+                s < -tol
+            });
+            if let Some(i) = behind {
+                return Err(self.err(
+                    format!("walls[{k}].normal"),
+                    format!(
+                        "particle {} of body `{}` is behind the wall; the normal must point into \
+                         the material side",
+                        fmt_point(&x[i], dim),
+                        self.bodies[body[i] as usize].name
+                    ),
+                ));
+            }
+        }
+
+        let mut prescribed: Vec<Option<Vec<f64>>> = vec![None; x.len()];
+        let mut owner: Vec<Option<usize>> = vec![None; x.len()];
+        for (gi, g) in self.groups.iter().enumerate() {
+            let v = g.kind.velocity(dim);
+            let mut captured = 0usize;
+            for i in first[g.body]..first[g.body + 1] {
+                if !g.region.contains(&x[i], tol) {
+                    continue;
+                }
+                captured += 1;
+                if let (Some(prev), Some(other)) = (&prescribed[i], owner[i]) {
+                    if *prev != v {
+                        return Err(self.err(
+                            format!("groups[{gi}].region"),
+                            format!(
+                                "captures the particle {} that groups[{other}] prescribes \
+                                 differently",
+                                fmt_point(&x[i], dim)
+                            ),
+                        ));
+                    }
+                }
+                prescribed[i] = Some(v.clone());
+                owner[i] = Some(gi);
+            }
+            if captured == 0 {
+                return Err(self.err(
+                    format!("groups[{gi}].region"),
+                    format!("captures no particle of body `{}`", self.bodies[g.body].name),
+                ));
+            }
+        }
+
+        Ok(Filled { x, body, prescribed })
+    }
+
+    /// Two bodies overlap if a particle of one lies inside a shape of the other ("claims the
+    /// same lattice point"), or if particles of different bodies are closer than `0.5 dx`
+    /// (minimum image across periodic axes; across a periodic boundary this also applies to
+    /// particles of one body).
+    fn check_overlaps(&self, x: &[[f64; 3]], body: &[u32]) -> Result<(), SceneError> {
+        let dim = self.dimension;
+        let dx = self.discretisation.dx;
+        let r = 0.5 * dx;
+        let tol = BOUNDARY_TOLERANCE * dx;
+        let nb = self.bodies.len();
+        let periodic: Vec<(usize, f64, f64)> = (0..dim)
+            .filter_map(|k| self.domain.periodic[k].map(|(lo, hi)| (k, lo, hi)))
+            .collect();
+        if nb < 2 && periodic.is_empty() {
+            return Ok(());
+        }
+        let boxes: Vec<([f64; 3], [f64; 3])> = self
+            .bodies
+            .iter()
+            .map(|b| geometry::union_bounding_box(&b.shapes, dim).unwrap_or_default())
+            .collect();
+        let name = |b: u32| {
+            let b = b as usize;
+            format!("`{}` (bodies[{b}])", self.bodies[b].name)
+        };
+
+        // Candidates: particles near another body's bounding box or a periodic boundary.
+        let mut cand: Vec<(usize, [f64; 3])> = Vec::new();
+        for (i, p) in x.iter().enumerate() {
+            let b = body[i];
+            let mut near = false;
+            for (c, (lo, hi)) in boxes.iter().enumerate() {
+                if c == b as usize || !(0..dim).all(|k| p[k] >= lo[k] - r && p[k] <= hi[k] + r) {
+                    continue;
+                }
+                near = true;
+                if self.bodies[c].shapes.iter().any(|s| s.contains(p, tol)) {
+                    let (first, second) = if (b as usize) < c {
+                        (b, c as u32)
+                    } else {
+                        (c as u32, b)
+                    };
+                    return Err(self.err(
+                        format!("bodies[{}].shapes", first.max(second)),
+                        format!(
+                            "bodies {} and {} overlap: the lattice point {} of {} lies inside {}",
+                            name(first),
+                            name(second),
+                            fmt_point(p, dim),
+                            name(b),
+                            name(c as u32)
+                        ),
+                    ));
+                }
+            }
+            if periodic
+                .iter()
+                .any(|&(k, lo, hi)| p[k] - lo < r + tol || hi - p[k] < r + tol)
+            {
+                near = true;
+            }
+            if near {
+                cand.push((i, *p));
+            }
+        }
+        // Periodic images of the candidates near the lower bound, moved past the upper one.
+        for &(k, lo, hi) in &periodic {
+            let m = cand.len();
+            for j in 0..m {
+                let (i, mut q) = cand[j];
+                if q[k] - lo < r + tol {
+                    q[k] += hi - lo;
+                    cand.push((i, q));
+                }
+            }
+        }
+        let cell = |q: &[f64; 3]| -> [i64; 3] {
+            let mut c = [0i64; 3];
+            for k in 0..dim {
+                c[k] = (q[k] / r).floor() as i64;
+            }
+            c
+        };
+        let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+        for (a, (_, q)) in cand.iter().enumerate() {
+            grid.entry(cell(q)).or_default().push(a);
+        }
+        let reach = |k: usize| if k < dim { -1..=1 } else { 0..=0 };
+        for (a, (ia, qa)) in cand.iter().enumerate() {
+            let ca = cell(qa);
+            for o0 in reach(0) {
+                for o1 in reach(1) {
+                    for o2 in reach(2) {
+                        let key = [ca[0] + o0, ca[1] + o1, ca[2] + o2];
+                        let Some(list) = grid.get(&key) else { continue };
+                        for &bidx in list {
+                            let (ib, qb) = &cand[bidx];
+                            if bidx <= a || ia == ib {
+                                continue;
+                            }
+                            let d: f64 = (0..dim).map(|k| (qa[k] - qb[k]).powi(2)).sum::<f64>().sqrt();
+                            if d >= r - tol {
+                                continue;
+                            }
+                            let (ba, bb) = (body[*ia], body[*ib]);
+                            let (lo, hi) = (ia.min(ib), ia.max(ib));
+                            return Err(if ba != bb {
+                                self.err(
+                                    format!("bodies[{}].shapes", ba.max(bb)),
+                                    format!(
+                                        "bodies {} and {} overlap: particles at {} and {} are \
+                                         {:.3} dx apart (closer than 0.5 dx)",
+                                        name(body[*lo]),
+                                        name(body[*hi]),
+                                        fmt_point(&x[*lo], dim),
+                                        fmt_point(&x[*hi], dim),
+                                        d / dx
+                                    ),
+                                )
+                            } else {
+                                self.err(
+                                    format!("bodies[{ba}].shapes"),
+                                    format!(
+                                        "body {} meets itself across a periodic boundary: \
+                                         particles at {} and {} are {:.3} dx apart (closer than \
+                                         0.5 dx; make the periodic length fit the lattice)",
+                                        name(ba),
+                                        fmt_point(&x[*lo], dim),
+                                        fmt_point(&x[*hi], dim),
+                                        d / dx
+                                    ),
+                                )
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Validate and fill the bodies: particles in body order, each body in lattice order
+    /// (see [`crate::geometry`] for the anchoring); mass `rho0 * volume per lattice point`,
+    /// density `rho0`, `G = I / (h_over_dx * dx)`, body id = index in `bodies`, material id =
+    /// index in `materials`, velocity = the body's `velocity` plus its `velocity_field`;
+    /// prescribed velocities from the groups. Errors if `D` is not the scene's dimension.
+    pub fn build<const D: usize>(&self) -> Result<InitialState<D>, SceneError> {
+        if D != self.dimension {
+            return Err(self.err(
+                "scene.dimension",
+                format!("the scene is {}D but was built as {D}D", self.dimension),
+            ));
+        }
+        self.check_fields()?;
+        let filled = self.fill()?;
+        let vol = self.volume_per_particle();
+        let h = self.h();
+        let mut particles = Particles::<D>::new();
+        for (i, p) in filled.x.iter().enumerate() {
+            let b = &self.bodies[filled.body[i] as usize];
+            let mat = &self.materials[b.material].material;
+            let mut v = b.velocity.clone();
+            if let Some(f) = &b.velocity_field {
+                f.add_to(p, &mut v);
+            }
+            particles.push(
+                Vect::<D>::from_fn(|k, _| p[k]),
+                Vect::<D>::from_fn(|k, _| v[k]),
+                mat.rho0 * vol,
+                mat.rho0,
+                h,
+                filled.body[i],
+                b.material as u32,
+            );
+        }
+        let prescribed = filled
+            .prescribed
+            .iter()
+            .map(|o| o.as_ref().map(|v| Vect::<D>::from_fn(|k, _| v[k])))
+            .collect();
+        let mut domain = Domain::<D>::open();
+        for k in 0..D {
+            domain.periodic[k] = self.domain.periodic[k];
+        }
+        Ok(InitialState {
+            particles,
+            prescribed,
+            body_names: self.bodies.iter().map(|b| b.name.clone()).collect(),
+            materials: self.materials.iter().map(|m| m.material.clone()).collect(),
+            domain,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_scenes::*;
+    use crate::linalg::Vect;
+    use crate::smoothing::SmoothingModel;
+
+    #[test]
+    fn box_and_disk_count_and_mass() {
+        // Square lattice, dx = 0.5: a 6 x 4 box holds exactly 12 x 8 particles and its mass
+        // rho0 * 24 exactly; a disk of radius R holds N with |N dx^2 - pi R^2| <= 4 pi R d,
+        // d = dx / sqrt(2) (the shell of cells the boundary cuts, see geometry::fill), and the
+        // mass is rho0 N dx^2.
+        let text = |shape: &str, lattice: &str| {
+            format!(
+                r#"
+[scene]
+name = "count"
+dimension = 2
+[discretisation]
+dx = 0.5
+lattice = "{lattice}"
+h_over_dx = 1.3
+smoothing = "density-scaled"
+correction = "gradient-only"
+[time]
+end = 1.0
+[[materials]]
+name = "m"
+preset = "aluminium-howell-ball"
+[[bodies]]
+name = "b"
+material = "m"
+shapes = [ {shape} ]
+"#
+            )
+        };
+        let rho0 = 2785.0;
+        let s = parse(&text(
+            "{ type = \"box\", min = [1.0, -2.0], max = [7.0, 2.0] }",
+            "square",
+        ))
+        .unwrap();
+        let st = s.build::<2>().unwrap();
+        assert_eq!(st.particles.len(), 12 * 8);
+        let mass: f64 = st.particles.m.iter().sum();
+        assert!((mass - rho0 * 24.0).abs() < 1e-9 * mass);
+        let SmoothingModel::DensityScaled { eta } = s.smoothing_model() else {
+            panic!()
+        };
+        assert!((eta - 1.3).abs() < 1e-14);
+
+        for lattice in ["square", "hexagonal"] {
+            for (r, c) in [(5.0, "[0.0, 0.0]"), (7.3, "[0.1, 0.35]")] {
+                let shape = format!("{{ type = \"disk\", centre = {c}, radius = {r} }}");
+                let s = parse(&text(&shape, lattice)).unwrap();
+                let st = s.build::<2>().unwrap();
+                let v = s.volume_per_particle();
+                let d = s.discretisation.lattice.cell_circumradius(2, 0.5);
+                let area = std::f64::consts::PI * r * r;
+                let n = st.particles.len() as f64;
+                assert!(
+                    (n * v - area).abs() <= 4.0 * std::f64::consts::PI * r * d,
+                    "{lattice} r {r}: {n}"
+                );
+                let mass: f64 = st.particles.m.iter().sum();
+                assert!((mass - rho0 * n * v).abs() < 1e-9 * mass);
+                // Density-scaled smoothing gives h = h_over_dx dx at the initial density.
+                let SmoothingModel::DensityScaled { eta } = s.smoothing_model() else {
+                    panic!()
+                };
+                assert!((eta * v.sqrt() - 1.3 * 0.5).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn hexagonal_nearest_neighbour_distance_is_dx() {
+        let s = parse(&edit("lattice = \"square\"", "lattice = \"hexagonal\"")).unwrap();
+        let st = s.build::<2>().unwrap();
+        let x = &st.particles.x;
+        // Within the bar (body 1): every particle's nearest neighbour is at dx = 1.
+        let bar: Vec<_> = (0..x.len()).filter(|&i| st.particles.body[i] == 1).collect();
+        for &i in &bar {
+            let nearest = bar
+                .iter()
+                .filter(|&&j| j != i)
+                .map(|&j| (x[i] - x[j]).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!((nearest - 1.0).abs() < 1e-12, "{nearest}");
+        }
+        assert!((st.particles.m[0] - 7870.0 * 0.5 * 3f64.sqrt()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn overlap_by_distance_names_both_bodies() {
+        // Hexagonal rows: the substrate's top row at y = -0.03 and the bar's first row at
+        // y = sqrt(3)/4 = 0.433, straight above it: 0.463 dx apart although the boxes only touch.
+        let text = edit("lattice = \"square\"", "lattice = \"hexagonal\"").replace(
+            "min = [-10.0, -4.0], max = [10.0, 0.0]",
+            "min = [-10.0, -3.927], max = [10.0, 0.0]",
+        );
+        let e = parse(&text).unwrap_err();
+        assert_eq!(e.field, "bodies[1].shapes", "{e}");
+        assert!(
+            e.reason
+                .contains("`substrate` (bodies[0]) and `bar` (bodies[1]) overlap"),
+            "{e}"
+        );
+        assert!(e.reason.contains("closer than 0.5 dx"), "{e}");
+    }
+
+    #[test]
+    fn velocity_field_and_schedule() {
+        let text = edit(
+            "velocity = [0.0, -1.0]",
+            "velocity = [0.0, -1.0]\nvelocity_field = { type = \"sine\", amplitude = 2.0, wavelength = 8.0, direction = 1, component = 0 }",
+        )
+        .replace("output_times = [0.5]", "output_times = [0.5, 0.25]\noutput_every = 0.25");
+        let s = parse(&text).unwrap();
+        assert_eq!(s.time.output_times, vec![0.25, 0.5]);
+        assert_eq!(s.output_schedule(), vec![0.25, 0.5, 0.75, 1.0]);
+        let st = s.build::<2>().unwrap();
+        for i in 0..st.particles.len() {
+            let (x, v) = (st.particles.x[i], st.particles.v[i]);
+            if st.particles.body[i] == 1 {
+                let expect = 2.0 * (2.0 * std::f64::consts::PI * x[1] / 8.0).sin();
+                assert!((v[0] - expect).abs() < 1e-12 && v[1] == -1.0);
+            } else {
+                assert_eq!(v, Vect::<2>::zeros());
+            }
+        }
+        let bad = text.replace("direction = 1", "direction = -1");
+        assert_eq!(
+            parse(&bad).unwrap_err().field,
+            "bodies[1].velocity_field.direction"
+        );
+        let bad = text.replace("component = 0", "component = 2");
+        assert_eq!(
+            parse(&bad).unwrap_err().field,
+            "bodies[1].velocity_field.component"
+        );
+        let bad = text.replace("wavelength = 8.0", "wavelength = 0.0");
+        assert_eq!(
+            parse(&bad).unwrap_err().field,
+            "bodies[1].velocity_field.wavelength"
+        );
+    }
+
+    #[test]
+    fn periodic_domain_and_groups() {
+        // Periodic in x over the substrate's width: allowed (the wall normal is along y).
+        let text = edit("[time]", "[domain]\nperiodic = { x = [-10.0, 10.0] }\n[time]");
+        let s = parse(&text).unwrap();
+        let st = s.build::<2>().unwrap();
+        assert_eq!(st.domain.periodic[0], Some((-10.0, 10.0)));
+        assert_eq!(st.domain.periodic[1], None);
+        // A periodic length that does not fit the lattice: hexagonal rows are sqrt(3)/2 dx
+        // apart, the first half a row above the lower bound; 21 rows in a period of 17.8 dx
+        // put the last row 0.48 dx below the image of the first, with the same shift.
+        let hex = |period: f64| {
+            format!(
+                r#"
+[scene]
+name = "hex"
+dimension = 2
+[domain]
+periodic = {{ y = [0.0, {period}] }}
+[discretisation]
+dx = 1.0
+lattice = "hexagonal"
+h_over_dx = 1.3
+smoothing = "tensor"
+correction = "fpm"
+[time]
+end = 1.0
+[[materials]]
+name = "m"
+preset = "paper-steel"
+[[bodies]]
+name = "slab"
+material = "m"
+shapes = [ {{ type = "box", min = [0.0, 0.0], max = [20.0, {period}] }} ]
+"#
+            )
+        };
+        let e = parse(&hex(17.8)).unwrap_err();
+        assert!(e.reason.contains("meets itself"), "{e}");
+        assert_eq!(e.field, "bodies[0].shapes");
+        // 20 rows in 20 row spacings fit exactly.
+        let st = parse(&hex(20.0 * 0.5 * 3f64.sqrt()))
+            .unwrap()
+            .build::<2>()
+            .unwrap();
+        assert_eq!(st.particles.len(), 10 * 20 + 10 * 19);
+        // Two groups prescribing a particle differently.
+        let two = edit(
+            "[[walls]]",
+            "[[groups]]\nbody = \"substrate\"\nregion = { type = \"box\", min = [-10.0, -4.0], max = [0.0, 0.0] }\nkind = \"velocity\"\nvelocity = [1.0, 0.0]\n\n[[walls]]",
+        );
+        assert_eq!(parse(&two).unwrap_err().field, "groups[1].region");
+        // Overlapping fixed groups are fine.
+        let same = two.replace("kind = \"velocity\"\nvelocity = [1.0, 0.0]", "kind = \"fixed\"");
+        let st = parse(&same).unwrap().build::<2>().unwrap();
+        assert_eq!(
+            st.prescribed.iter().filter(|p| p.is_some()).count(),
+            20 + 10 * 4 - 10
+        );
+    }
+}

@@ -1,0 +1,224 @@
+//! The public scene types: one per table of the schema (`cases/README.md`).
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+#[cfg(doc)]
+use super::Scene;
+use crate::geometry::{Lattice, Shape};
+use crate::material::Material;
+use crate::operator::Correction;
+use crate::smoothing::AnisotropyLimiter;
+#[cfg(doc)]
+use crate::smoothing::SmoothingModel;
+use crate::solver::{EnergyUpdate, IsolatedParticles};
+
+/// `[domain]`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SceneDomain {
+    /// `periodic = { x = [lo, hi], y = .., z = .. }`: the periodic interval `[lo, hi)` of each
+    /// axis (index 0 = x); `None` = open. Each periodic interval must be at least 4 support
+    /// radii (`4 * 2h`) long, and every particle must lie inside it.
+    pub periodic: [Option<(f64, f64)>; 3],
+}
+
+/// How the smoothing tensor evolves (`discretisation.smoothing`). See
+/// [`Scene::smoothing_model`] for the [`SmoothingModel`] each one becomes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SmoothingKind {
+    /// `"constant-scalar"`: `h = h_over_dx * dx` for all time.
+    ConstantScalar,
+    /// `"density-scaled"`: `h = eta (m/rho)^(1/D)`, with `eta` such that `h = h_over_dx * dx`
+    /// at the initial density.
+    DensityScaled,
+    /// `"tensor"`: the paper's tensor (eq. 18).
+    Tensor,
+    /// `"tensor-limited"`: the tensor with the anisotropy limiter `discretisation.limiter`.
+    TensorLimited,
+}
+
+impl SmoothingKind {
+    /// The name used in scene files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::ConstantScalar => "constant-scalar",
+            Self::DensityScaled => "density-scaled",
+            Self::Tensor => "tensor",
+            Self::TensorLimited => "tensor-limited",
+        }
+    }
+}
+
+/// `[discretisation]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Discretisation {
+    /// `dx`: lattice spacing (nearest-neighbour distance), m.
+    pub dx: f64,
+    /// `lattice`: `"square"` or `"hexagonal"` (2D hexagonal, 3D fcc).
+    pub lattice: Lattice,
+    /// `h_over_dx`: initial smoothing length over `dx`.
+    pub h_over_dx: f64,
+    /// `smoothing`.
+    pub smoothing: SmoothingKind,
+    /// `limiter = { max_aspect_ratio, min_length, max_length }`: only (and required) with
+    /// `smoothing = "tensor-limited"`; at least one limit; all positive, `max_aspect_ratio >= 1`,
+    /// `min_length <= max_length`.
+    pub limiter: Option<AnisotropyLimiter>,
+    /// `correction`: `"fpm"`, `"gradient-only"` or `"none"`.
+    pub correction: Correction,
+    /// `rcond_threshold` (optional, default `1e-4`): reciprocal condition number below which
+    /// a particle's correction falls back; in `(0, 1)`.
+    pub rcond_threshold: f64,
+    /// `neighbour_skin` (optional, default 0.15): relative enlargement of the supports for
+    /// the neighbour candidate search (`SolverConfig::neighbour_skin`); in `[0, 1]`, 0 =
+    /// search every step. Results do not depend on it.
+    pub neighbour_skin: f64,
+}
+
+/// `[time]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TimeControl {
+    /// `end`: end time, s.
+    pub end: f64,
+    /// `cfl` (optional, default 0.3): Courant number, `0 < cfl <= 1`. Not used when `dt` is
+    /// given (a file may not give both).
+    pub cfl: f64,
+    /// `dt` (optional): fixed time step instead of the CFL condition, s.
+    pub dt: Option<f64>,
+    /// `output_times` (optional): times of output, each in `(0, end]`; sorted on load.
+    pub output_times: Vec<f64>,
+    /// `output_every` (optional): output interval, s.
+    pub output_every: Option<f64>,
+    /// `energy_update` (optional, default `"compatible"`).
+    pub energy_update: EnergyUpdate,
+    /// `isolated` (optional, default `"stop"`): what a particle that loses all its
+    /// neighbours does: `"stop"` the run, or fly on `"ballistic"` (counted).
+    pub isolated: IsolatedParticles,
+}
+
+// `time.energy_update`, `[viscosity]` and `[contact] mode` use the solver's types:
+// `EnergyUpdate` ("compatible" | "explicit"), `Viscosity { linear, quadratic }` (a viscous
+// pressure `q = rho (linear c h |div v| + quadratic h^2 (div v)^2)` in compression; both
+// coefficients required, finite and >= 0) and `ContactMode` ("continuum" | "separable").
+
+/// A `[[materials]]` entry, resolved.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneMaterial {
+    /// `name`: how bodies refer to it (unique in the scene). Also the `name` of `material`.
+    pub name: String,
+    /// `preset`: the preset it came from, if any (`None` = defined inline).
+    pub preset: Option<String>,
+    /// The material (from the preset, or from the inline `rho0`, `eos`, `strength`).
+    pub material: Material,
+}
+
+/// A `[[bodies]]` entry.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    /// `name` (unique in the scene).
+    pub name: String,
+    /// `material`: index into [`Scene::materials`] (the file gives the material's name).
+    pub material: usize,
+    /// `velocity` (optional, default zero): uniform initial velocity, m/s.
+    pub velocity: Vec<f64>,
+    /// `velocity_field` (optional): added to `velocity`.
+    pub velocity_field: Option<VelocityField>,
+    /// `shapes`: the body is the union of these primitives (non-empty).
+    pub shapes: Vec<Shape>,
+}
+
+/// A non-uniform initial velocity (`bodies[i].velocity_field`), added to the body's uniform
+/// `velocity`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum VelocityField {
+    /// `{ type = "sine", amplitude, wavelength, direction, component }`:
+    /// `v[component] += amplitude * sin(2 pi x[direction] / wavelength)`, with `x` the
+    /// absolute position and axes numbered from 0 (x). `wavelength > 0`; `direction` and
+    /// `component` below the dimension.
+    Sine {
+        /// Amplitude, m/s.
+        amplitude: f64,
+        /// Wavelength, m.
+        wavelength: f64,
+        /// Axis index of the coordinate the sine depends on.
+        direction: usize,
+        /// Axis index of the velocity component it sets.
+        component: usize,
+    },
+}
+
+impl VelocityField {
+    /// Add the field at position `x` to the velocity `v`.
+    pub fn add_to(&self, x: &[f64], v: &mut [f64]) {
+        match *self {
+            VelocityField::Sine {
+                amplitude,
+                wavelength,
+                direction,
+                component,
+            } => {
+                v[component] += amplitude * (2.0 * std::f64::consts::PI * x[direction] / wavelength).sin();
+            }
+        }
+    }
+}
+
+/// A `[[groups]]` entry: the particles of `body` inside `region` are prescribed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Group {
+    /// `body`: index into [`Scene::bodies`] (the file gives the body's name).
+    pub body: usize,
+    /// `region`: a primitive, same types as body shapes; must capture at least one particle.
+    pub region: Shape,
+    /// `kind` (and `velocity`).
+    pub kind: GroupKind,
+}
+
+/// What a group prescribes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum GroupKind {
+    /// `kind = "fixed"`: zero velocity.
+    Fixed,
+    /// `kind = "velocity"` with `velocity = [..]`: this velocity for all time.
+    Velocity(Vec<f64>),
+}
+
+impl GroupKind {
+    pub(super) fn velocity(&self, dim: usize) -> Vec<f64> {
+        match self {
+            GroupKind::Fixed => vec![0.0; dim],
+            GroupKind::Velocity(v) => v.clone(),
+        }
+    }
+}
+
+/// A `[[walls]]` entry: a rigid frictionless plane.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Wall {
+    /// `point`: a point of the plane.
+    pub point: Vec<f64>,
+    /// `normal`: unit normal pointing into the material side (normalised on load). No particle
+    /// may start behind the wall; the normal must be perpendicular to periodic axes.
+    pub normal: Vec<f64>,
+}
+
+/// `[output]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Output {
+    /// `vtk` (optional, default false): write particle dumps (`.vtu`).
+    pub vtk: bool,
+    /// `directory` (optional, default `"runs"`): where large dumps go (git-ignored), relative
+    /// to the working directory of the run.
+    pub directory: PathBuf,
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Self {
+            vtk: false,
+            directory: PathBuf::from("runs"),
+        }
+    }
+}
