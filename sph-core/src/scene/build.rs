@@ -2,6 +2,8 @@
 //! state for the solver.
 
 use std::collections::HashMap;
+use std::fmt;
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 use super::validate::{fmt_point, num};
 use super::{Scene, SceneError, AXES};
@@ -33,7 +35,79 @@ pub(super) struct Filled {
     prescribed: Vec<Option<Vec<f64>>>,
 }
 
+/// The bodies as [`Scene::validate`] last filled them, keyed by the scene fields the fill
+/// reads ([`Scene::fill_key`]), so that [`Scene::build`] of the unchanged scene takes them
+/// instead of filling the lattice again (callers validate a scene after changing it in code,
+/// then build it). Not part of the scene's value: every cache compares equal.
+#[derive(Default)]
+pub(super) struct FillCache(Mutex<Option<(String, Arc<Filled>)>>);
+
+impl FillCache {
+    fn slot(&self) -> MutexGuard<'_, Option<(String, Arc<Filled>)>> {
+        // The slot is only ever replaced whole, so a poisoned lock still holds a valid value.
+        self.0.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    fn put(&self, key: String, filled: Arc<Filled>) {
+        *self.slot() = Some((key, filled));
+    }
+
+    /// The cached fill if it was made for `key`; the cache is emptied either way (a built
+    /// scene does not keep a second copy of its particles).
+    fn take(&self, key: &str) -> Option<Arc<Filled>> {
+        self.slot().take().filter(|(k, _)| k == key).map(|(_, f)| f)
+    }
+
+    #[cfg(test)]
+    fn holds(&self, key: &str) -> bool {
+        self.slot().as_ref().is_some_and(|(k, _)| k == key)
+    }
+}
+
+impl Clone for FillCache {
+    fn clone(&self) -> Self {
+        Self(Mutex::new(self.slot().clone()))
+    }
+}
+
+impl PartialEq for FillCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl fmt::Debug for FillCache {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("FillCache")
+    }
+}
+
 impl Scene {
+    /// Everything [`Scene::fill`] reads, exactly: `Debug` prints every `f64` so that it reads
+    /// back to the same value (and `-0.0` apart from `0.0`), so equal keys give equal fills.
+    fn fill_key(&self) -> String {
+        format!(
+            "{:?}",
+            (
+                self.dimension,
+                self.discretisation.dx,
+                self.discretisation.lattice,
+                &self.domain,
+                &self.bodies,
+                &self.groups,
+                &self.walls,
+            )
+        )
+    }
+
+    /// Fill the bodies (with the checks that need the particles) and keep the result for the
+    /// next [`Scene::build`] of this scene. Assumes `check_fields`.
+    pub(super) fn fill_and_keep(&self) -> Result<(), SceneError> {
+        let filled = self.fill()?;
+        self.fill_cache.put(self.fill_key(), Arc::new(filled));
+        Ok(())
+    }
+
     /// Fill the bodies and run the checks that need the particles. Assumes `check_fields`.
     pub(super) fn fill(&self) -> Result<Filled, SceneError> {
         let dim = self.dimension;
@@ -305,7 +379,10 @@ impl Scene {
             ));
         }
         self.check_fields()?;
-        let filled = self.fill()?;
+        let filled = match self.fill_cache.take(&self.fill_key()) {
+            Some(f) => f,
+            None => Arc::new(self.fill()?),
+        };
         let vol = self.volume_per_particle();
         let h = self.h();
         let mut particles = Particles::<D>::new();
@@ -348,6 +425,7 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::super::test_scenes::*;
+    use crate::geometry::Shape;
     use crate::linalg::Vect;
     use crate::smoothing::SmoothingModel;
 
@@ -552,5 +630,56 @@ shapes = [ {{ type = "box", min = [0.0, 0.0], max = [20.0, {period}] }} ]
             st.prescribed.iter().filter(|p| p.is_some()).count(),
             20 + 10 * 4 - 10
         );
+    }
+
+    /// `validate` keeps its fill for the next `build` of the unchanged scene, so the lattice
+    /// is filled once per build; `build` takes it (the scene keeps no copy) and gives the
+    /// same state as a fresh fill.
+    #[test]
+    fn build_after_validate_reuses_the_fill() {
+        let s = parse(BASE).unwrap();
+        assert!(s.fill_cache.holds(&s.fill_key()));
+        let first = s.build::<2>().unwrap();
+        assert!(!s.fill_cache.holds(&s.fill_key()), "build takes the kept fill");
+        let fresh = s.build::<2>().unwrap();
+        assert_eq!(first.particles.x, fresh.particles.x);
+        assert_eq!(first.particles.v, fresh.particles.v);
+        assert_eq!(first.particles.m, fresh.particles.m);
+        assert_eq!(first.particles.body, fresh.particles.body);
+        assert_eq!(first.prescribed, fresh.prescribed);
+        s.validate().unwrap();
+        let copy = s.clone();
+        assert!(copy.fill_cache.holds(&copy.fill_key()));
+        assert_eq!(copy, s);
+        // Fields the fill does not read keep the kept fill.
+        let mut later = s.clone();
+        later.time.end = 2.0;
+        later.materials[1].material.rho0 = 2000.0;
+        assert!(later.fill_cache.holds(&later.fill_key()));
+        let st = later.build::<2>().unwrap();
+        assert!((st.particles.m[80] - 2000.0).abs() < 1e-9);
+    }
+
+    /// A scene changed in code after validation is filled again when built: the fill kept for
+    /// the old scene is never used.
+    #[test]
+    fn changed_scene_is_not_built_from_a_stale_fill() {
+        let mut s = parse(BASE).unwrap();
+        s.discretisation.dx = 0.5;
+        assert!(!s.fill_cache.holds(&s.fill_key()));
+        // Twice the resolution in each direction: 4 x (80 + 32) particles.
+        assert_eq!(s.build::<2>().unwrap().particles.len(), 4 * (80 + 32));
+        // The bar moved into the substrate, not validated: build finds the overlap.
+        let mut s = parse(BASE).unwrap();
+        s.bodies[1].shapes = vec![Shape::Box {
+            min: vec![-2.0, -2.0],
+            max: vec![2.0, 6.0],
+        }];
+        assert_eq!(s.build::<2>().unwrap_err().field, "bodies[1].shapes");
+        // The key tells -0.0 from 0.0 (equal under `==`), so it never confuses two values.
+        let mut s = parse(BASE).unwrap();
+        let key = s.fill_key();
+        s.walls[0].point[0] = -0.0;
+        assert_ne!(s.fill_key(), key);
     }
 }

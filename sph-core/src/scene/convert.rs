@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use super::build::FillCache;
 use super::raw::*;
 use super::schema::*;
 use super::{Scene, SceneError, AXES};
@@ -356,6 +357,7 @@ impl Ctx<'_> {
             walls,
             output,
             source: self.source.to_string(),
+            fill_cache: FillCache::default(),
         })
     }
 }

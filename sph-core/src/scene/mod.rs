@@ -42,6 +42,7 @@ use crate::operator::OperatorConfig;
 use crate::smoothing::SmoothingModel;
 pub use crate::solver::{ContactMode, EnergyUpdate, Viscosity};
 
+use build::FillCache;
 pub use build::InitialState;
 pub use schema::{
     Body, Discretisation, Group, GroupKind, Output, SceneDomain, SceneMaterial, SmoothingKind, TimeControl,
@@ -112,6 +113,8 @@ pub struct Scene {
     pub output: Output,
     /// File name (or source name) for messages.
     pub source: String,
+    /// The bodies filled by the last [`Scene::validate`], for the next [`Scene::build`].
+    fill_cache: FillCache,
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];

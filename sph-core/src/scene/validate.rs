@@ -53,7 +53,7 @@ impl Scene {
     /// wall or outside a periodic interval.
     pub fn validate(&self) -> Result<(), SceneError> {
         self.check_fields()?;
-        self.fill().map(|_| ())
+        self.fill_and_keep()
     }
 
     pub(super) fn check_fields(&self) -> Result<(), SceneError> {
