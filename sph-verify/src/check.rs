@@ -369,8 +369,8 @@ pub struct CheckReport {
     pub verdict: String,
     /// Headline metrics (written to metrics.json; snapshot these with insta).
     pub metrics: BTreeMap<String, f64>,
-    /// The report body (Markdown; use [`crate::report::md_table`] and
-    /// [`crate::report::fmt_num`]).
+    /// The report body (Markdown; use [`crate::format::md_table`] and
+    /// [`crate::format::fmt_num`]).
     pub markdown: String,
     /// CSV tables.
     pub tables: Vec<Table>,

@@ -16,7 +16,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::report::fmt_num;
+use crate::format::fmt_num;
 
 /// Default size of [`loglog`] and [`linear`] plots, in pixels.
 pub const PLOT_SIZE: (u32, u32) = (800, 560);
