@@ -13,6 +13,7 @@ pub mod geometry;
 pub mod hourglass;
 pub mod kernel;
 pub mod linalg;
+pub mod linear_stability;
 pub mod material;
 pub mod metrics;
 pub mod neighbours;

@@ -6,7 +6,6 @@ pub mod check;
 pub mod checks;
 pub mod exact;
 pub mod format;
-pub mod linear_stability;
 pub mod parallel;
 pub mod plot;
 pub mod progress;

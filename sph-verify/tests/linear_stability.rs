@@ -1,6 +1,7 @@
-//! Linear stability of the discrete operator (`sph_verify::linear_stability`): fast checks of
-//! the eigen-analysis on small periodic 2D lattices, and the quick tier of the
-//! `linear_stability` check with its headline metrics as an insta snapshot.
+//! Linear stability of the discrete operator (`sph_core::linear_stability`, the study
+//! `sph_verify::checks::linear_stability`): fast checks of the eigen-analysis on small
+//! periodic 2D lattices, and the quick tier of the `linear_stability` check with its headline
+//! metrics as an insta snapshot.
 //!
 //! Round-off bound for "no negative eigenvalue": `lambda_min >= -NEGATIVE_TOL lambda_max`
 //! with `NEGATIVE_TOL = 1e-10`. The stiffness by central differences carries `≈ 1e-14` relative
@@ -13,9 +14,10 @@ mod common;
 use std::collections::BTreeMap;
 
 use serde_json::{json, Value};
+use sph_core::linear_stability::*;
 use sph_verify::check::{run_in_temp_dir, Tier};
 use sph_verify::checks::linear_stability::LinearStability;
-use sph_verify::linear_stability::*;
+use sph_verify::checks::linear_stability::*;
 
 fn fpm_unstressed(n: usize, eta: f64, jittered: bool) -> (Model<2>, Spectrum, Dense) {
     let spec = if jittered {
