@@ -15,7 +15,6 @@ pub mod kernel;
 pub mod linalg;
 pub mod linear_stability;
 pub mod material;
-pub mod metrics;
 pub mod neighbours;
 pub mod operator;
 pub mod output;

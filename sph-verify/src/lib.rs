@@ -6,6 +6,7 @@ pub mod check;
 pub mod checks;
 pub mod exact;
 pub mod format;
+pub mod impact_metrics;
 pub mod parallel;
 pub mod plot;
 pub mod progress;

@@ -1,6 +1,6 @@
 //! Check `impact`: the paper's cylinder-on-substrate impacts (Cherepanov & Gerasimov, Fig. 2
 //! and 3) in 2D plane strain and in 3D, constant scalar against tensor smoothing, quantified
-//! with [`sph_core::metrics::impact_metrics`] (DESIGN §5).
+//! with [`crate::impact_metrics::impact_metrics`] (DESIGN §5).
 //!
 //! The scenes are the case files `cases/cylinder-impact-{800,200}-{2d,3d}-tensor.toml`
 //! (compiled in), with the resolution, smoothing, correction, material, hourglass control and
@@ -24,10 +24,10 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::time::Instant;
 
+use crate::impact_metrics::{impact_metrics, ImpactGeometry, ImpactMetrics};
 use sph_core::diagnostics::SimulationError;
 use sph_core::geometry::Shape;
 use sph_core::material;
-use sph_core::metrics::{impact_metrics, ImpactGeometry, ImpactMetrics};
 use sph_core::operator::Correction;
 use sph_core::run::{build_solver, solver_config, RunError};
 use sph_core::scene::{Scene, SmoothingKind};

@@ -13,7 +13,7 @@
 //! about 400 000 particles at dx = 15.2 um) is the round-trip bound itself.
 //!
 //! Metrics compared with the widest plate of the same dimension, resolution and smoothing:
-//! crater depth, bar length and mushroom width ([`sph_core::metrics::ImpactMetrics`]), their
+//! crater depth, bar length and mushroom width ([`crate::impact_metrics::ImpactMetrics`]), their
 //! relative change `|m(W) - m(W_max)| / |m(W_max)|` at every output, and the largest of those.
 //!
 //! **Pass**: every run completes with an energy-budget error below [`super::ENERGY_TOL`], and in

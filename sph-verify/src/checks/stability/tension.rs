@@ -14,15 +14,15 @@
 //!
 //! Metrics, sampled every `1/SAMPLES` of the run and the worst kept: **clumping** = fraction of
 //! neighbour pairs (same body) closer than 0.5 dx, and the smallest pair distance / dx;
-//! **fracture** = connected components of the neighbour graph (`sph_core::metrics`; intact:
+//! **fracture** = connected components of the neighbour graph (`crate::impact_metrics`; intact:
 //! 1 for the bar, 2 for the rings, which share no pairs in separable mode), particles in
 //! fragments of fewer than 5, and interior particles (initially at least 90 % of the largest
 //! neighbour count) with fewer than half their initial neighbours.
 
 use std::fmt::Write as _;
 
+use crate::impact_metrics::{impact_metrics, ImpactGeometry};
 use sph_core::material;
-use sph_core::metrics::{impact_metrics, ImpactGeometry};
 use sph_core::operator::Correction;
 use sph_core::solver::{ContactMode, Solver, State};
 use sph_core::{smoothing, Domain, Particles, SmoothingModel, Vect};

@@ -7,8 +7,8 @@
 
 use serde::Serialize;
 
-use crate::linalg::Vect;
-use crate::neighbours::NeighbourList;
+use sph_core::linalg::Vect;
+use sph_core::neighbours::NeighbourList;
 
 /// Which bodies play which role.
 #[derive(Clone, Copy, Debug)]
@@ -278,8 +278,8 @@ impl<const D: usize> PointGrid<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::domain::Domain;
-    use crate::linalg::Mat;
+    use sph_core::domain::Domain;
+    use sph_core::linalg::Mat;
 
     #[test]
     fn symmetric_unmixed_lattice_scores_zero() {
@@ -294,12 +294,12 @@ mod tests {
         }
         let n = x.len();
         let g = vec![Mat::<2>::identity() / 1.3; n];
-        let k = crate::kernel::CubicSpline;
+        let k = sph_core::kernel::CubicSpline;
         let metric: Vec<Mat<2>> = g
             .iter()
-            .map(|g| crate::kernel::TensorKernel::new(&k, g).metric)
+            .map(|g| sph_core::kernel::TensorKernel::new(&k, g).metric)
             .collect();
-        let radius: Vec<f64> = g.iter().map(crate::smoothing::search_radius).collect();
+        let radius: Vec<f64> = g.iter().map(sph_core::smoothing::search_radius).collect();
         let nl = NeighbourList::build(&x, &metric, &radius, &Domain::open());
         let id: Vec<u32> = (0..n as u32).collect();
         let geo = ImpactGeometry {
