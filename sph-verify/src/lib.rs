@@ -5,7 +5,8 @@
 pub mod check;
 pub mod checks;
 pub mod exact;
-pub mod linear_stability;
+pub mod format;
+pub mod impact_metrics;
 pub mod parallel;
 pub mod plot;
 pub mod progress;
