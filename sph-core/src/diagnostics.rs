@@ -4,7 +4,7 @@ use serde::Serialize;
 
 use crate::linalg::Vect;
 
-/// Diagnostics of one state (DESIGN §5; issue "Diagnostics").
+/// Diagnostics of one state (METHOD.md §7.6, §12).
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Diagnostics {
     /// Time (s).
@@ -76,7 +76,7 @@ pub fn cross3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     ]
 }
 
-/// Why a run stopped (DESIGN §6): names the step, the time, the particle and the cause.
+/// Why a run stopped (METHOD.md §12.1): names the step, the time, the particle and the cause.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("step {step}, t = {time:.6e} s, particle {particle}: {cause}")]
 pub struct SimulationError {

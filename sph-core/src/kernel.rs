@@ -1,4 +1,4 @@
-//! Smoothing kernels (paper eq. 2-4, 17, 19-20, corrected per DESIGN §3).
+//! Smoothing kernels (paper eq. 2-4, 17, 19-20, corrected per METHOD.md §13).
 //!
 //! A kernel *shape* `phi(q)` with support `q < 2` is combined with either a scalar smoothing
 //! length `h` (`W = sigma_D / h^D phi(|r|/h)`) or a smoothing tensor `G = h^{-T}`
@@ -27,7 +27,7 @@ pub trait KernelShape: Copy + Send + Sync + 'static {
 }
 
 /// The M4 cubic B-spline (Monaghan & Lattanzio 1985), the paper's kernel with its eq. 4
-/// corrected (DESIGN §3): `phi(q) = 1 - 1.5 q^2 + 0.75 q^3` on `[0, 1)`,
+/// corrected (METHOD.md §2.1, §13): `phi(q) = 1 - 1.5 q^2 + 0.75 q^3` on `[0, 1)`,
 /// `0.25 (2 - q)^3` on `[1, 2)`, zero beyond. `sigma_D = 2/3, 10/(7 pi), 1/pi` (the paper's
 /// eq. 3 gives the integral; the normalisation is its reciprocal).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -127,7 +127,7 @@ impl<const D: usize> TensorKernel<D> {
         r.dot(&(self.metric * r))
     }
 
-    /// `(W, grad W)` of the tensor kernel (eq. 17 and its gradient, DESIGN §2):
+    /// `(W, grad W)` of the tensor kernel (eq. 17 and its gradient, METHOD.md §2.3):
     /// `W = sigma_D det(G) phi(q)`, `grad W = sigma_D det(G) phi'(q) G^T G r / q`.
     #[inline(always)]
     pub fn w_grad<K: KernelShape>(&self, k: &K, r: &Vect<D>) -> (f64, Vect<D>) {

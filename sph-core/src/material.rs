@@ -1,7 +1,7 @@
 //! Materials: equations of state (EOS) for the pressure and strength models for the
 //! deviatoric stress.
 //!
-//! Conventions (DESIGN.md sections 2, 3, 7):
+//! Conventions (METHOD.md §1, §8, §13):
 //!
 //! * SI units throughout; specific internal energy `e` in J/kg; temperature in K.
 //! * Cauchy stress `sigma = -p I + s`, with the deviatoric stress `s` stored as a full symmetric
@@ -867,7 +867,7 @@ impl Material {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Presets (DESIGN.md section 7)
+// Presets (METHOD.md §8.6)
 // ---------------------------------------------------------------------------------------------
 
 const PAPER_STEEL_E: f64 = 200e9;
@@ -875,7 +875,7 @@ const PAPER_STEEL_G: f64 = 70e9;
 
 /// The paper's stainless steel (Cherepanov & Gerasimov): `rho0 = 7870`, linear EOS with
 /// `K = E G / (3 (3G - E)) = 466.67 GPa` from the paper's `E = 200 GPa`, `G = 70 GPa` (which
-/// imply `nu = 0.43`, DESIGN.md section 3), perfect plasticity with `Y = 1.2 GPa` (the
+/// imply `nu = 0.43`, METHOD.md §13), perfect plasticity with `Y = 1.2 GPa` (the
 /// project's reading of the printed 1.2 MPa). Uses the paper's bulk modulus, not
 /// `rho0 c0^2 ~ 165 GPa` of a Mie-Grueneisen steel.
 pub fn paper_steel() -> Material {
@@ -1019,7 +1019,7 @@ pub fn preset_names() -> &'static [&'static str] {
     PRESET_NAMES
 }
 
-/// A material from DESIGN.md section 7 by name (see [`preset_names`]); the material's `name`
+/// A material from METHOD.md §8.6 by name (see [`preset_names`]); the material's `name`
 /// is the preset name. `None` for an unknown name.
 pub fn preset(name: &str) -> Option<Material> {
     Some(match name {

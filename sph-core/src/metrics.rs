@@ -1,5 +1,5 @@
-//! Impact metrics (DESIGN §5; the paper's qualitative claims made quantitative). Each has a
-//! precise definition here, repeated in the `impact` report.
+//! Impact metrics (METHOD.md §15.6; the paper's qualitative claims made quantitative). Each
+//! has a precise definition here, repeated in the `impact` report.
 //!
 //! Conventions: the impact axis is the last coordinate (`y` in 2D, `z` in 3D), the projectile
 //! moves towards `-axis`, and the lateral coordinates are measured from the symmetry axis

@@ -1,4 +1,4 @@
-//! Neighbour search with per-particle ellipsoidal supports (DESIGN §2).
+//! Neighbour search with per-particle ellipsoidal supports (METHOD.md §4).
 //!
 //! The *gather* list of particle `i` holds every `j` with `|G_i (x_j - x_i)| < 2`, `i` itself
 //! included, in increasing order of `j`. The *transposed* lists (for each `n`, every `i` whose

@@ -1,4 +1,4 @@
-//! The corrected gradient operator and its adjoint (paper eq. 7-11 and 15-16, DESIGN §2).
+//! The corrected gradient operator and its adjoint (paper eq. 7-11 and 15-16, METHOD.md §5).
 //!
 //! For particle `i` (gather: the kernel is `i`'s own) with `d = x_j - x_i`, `W_ij = W_i(d)` and
 //! sums over every `j` in `i`'s support, `j = i` included:
@@ -38,7 +38,7 @@ use crate::kernel::{KernelShape, TensorKernel};
 use crate::linalg::{self, Mat, Vect};
 use crate::neighbours::NeighbourList;
 
-/// The gradient correction (DESIGN §2).
+/// The gradient correction (METHOD.md §5.1-5.2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Correction {

@@ -1,4 +1,4 @@
-//! Smoothing-length models (paper eq. 17-20, DESIGN §2): constant scalar, density-scaled
+//! Smoothing-length models (paper eq. 17-20, METHOD.md §3): constant scalar, density-scaled
 //! scalar, the tensor of eq. 18 (`dG/dt = -G L`, i.e. `G = G0 F^{-1}`), and the tensor with an
 //! optional anisotropy limiter.
 
@@ -107,7 +107,7 @@ pub fn principal_lengths<const D: usize>(g: &Mat<D>) -> [f64; 3] {
     out
 }
 
-/// Smallest principal smoothing length `1 / sigma_max(G)` (time step, DESIGN §2).
+/// Smallest principal smoothing length `1 / sigma_max(G)` (time step, METHOD.md §3.4, §7.5).
 #[inline]
 pub fn h_min<const D: usize>(g: &Mat<D>) -> f64 {
     1.0 / metric_eigenvalues(g)[D - 1].sqrt()

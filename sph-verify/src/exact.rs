@@ -152,7 +152,7 @@ pub struct PlateMaterial {
 
 impl PlateMaterial {
     /// The paper's stainless steel: `rho0 = 7870`, linear EOS with `K = E G / (3 (3G - E))`
-    /// from `E = 200 GPa`, `G = 70 GPa` (`K = 466.67 GPa`), yield 1.2 GPa (DESIGN.md section 7).
+    /// from `E = 200 GPa`, `G = 70 GPa` (`K = 466.67 GPa`), yield 1.2 GPa (METHOD.md §8.6).
     pub fn paper_steel() -> Self {
         let (e, g) = (200e9, 70e9);
         PlateMaterial {

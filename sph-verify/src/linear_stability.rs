@@ -1,5 +1,5 @@
-//! Linear stability of the discrete elastic SPH operator (DESIGN §6): eigenvalues of the
-//! linearised system on small periodic, pre-stressed lattices, against the continuum
+//! Linear stability of the discrete elastic SPH operator (METHOD.md §10.1, §15.4): eigenvalues
+//! of the linearised system on small periodic, pre-stressed lattices, against the continuum
 //! dispersion relation, with the tensile-instability (negative eigenvalue) and spurious
 //! zero-energy (hourglass) mode counts.
 //!
@@ -2000,7 +2000,7 @@ fn acceptance(st: &Study, m: &BTreeMap<String, f64>) -> (bool, String, Vec<Crite
     ));
     let nq = nyquist_spurious(2) as f64;
     c.push((
-        "8x8 periodic lattice, fpm, h = 1.2 dx and 1.5 dx: 6 spurious zero modes (DESIGN §6)".into(),
+        "8x8 periodic lattice, fpm, h = 1.2 dx and 1.5 dx: 6 spurious zero modes (METHOD.md §10.1)".into(),
         format!(
             "{} and {}",
             num("spurious_zero_modes_fpm"),
@@ -2101,7 +2101,10 @@ fn curve_at(b: &BlochResult, dir: usize, kdx: f64) -> Option<(f64, Option<f64>)>
 fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion], tier: Tier) -> String {
     let num = |k: &str| m.get(k).copied().map_or("-".to_owned(), fmt_num);
     let mut md = String::new();
-    let _ = writeln!(md, "## Linear stability of the discrete operator (DESIGN §6)\n");
+    let _ = writeln!(
+        md,
+        "## Linear stability of the discrete operator (METHOD.md §15.4)\n"
+    );
     let _ = writeln!(
         md,
         "**Setup.** Periodic lattices of spacing `dx = 1` (1D {:?}, 2D {:?}{}), regular and jittered by \
@@ -2145,10 +2148,10 @@ fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion], tier: Tier
         .collect();
     md.push_str(&md_table(&["criterion", "measured", "met"], &rows));
 
-    // ---- DESIGN §6 claims
+    // ---- METHOD.md §10.1 claims
     let _ = writeln!(
         md,
-        "\n### DESIGN §6 \"spurious zero-energy modes\" against our numbers\n"
+        "\n### METHOD.md §10.1 \"spurious zero-energy modes\" against our numbers\n"
     );
     let z = Prestress::Zero;
     let mut rows: Vec<Vec<String>> = Vec::new();
@@ -2238,7 +2241,7 @@ fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion], tier: Tier
             yes_no(c.spurious == 0),
         ]);
     }
-    md.push_str(&md_table(&["DESIGN says", "measured", "agrees"], &rows));
+    md.push_str(&md_table(&["METHOD.md says", "measured", "agrees"], &rows));
     let _ = writeln!(
         md,
         "\n\"Agrees\" uses: counts exactly; \"exactly zero\" = below 1e-10 and Nyquist share > 0.99; \

@@ -1,4 +1,4 @@
-//! Check `consistency`: C1 consistency of the corrected gradients (DESIGN §5, item 1).
+//! Check `consistency`: C1 consistency of the corrected gradients (METHOD.md §15.1).
 //!
 //! On the box particle sets of [`sph_core::testsets`] (regular lattice, lattice jittered by
 //! ±0.15 dx and ±0.3 dx, lattice with random anisotropic smoothing tensors), in 1D, 2D and 3D,
@@ -7,8 +7,8 @@
 //!
 //! * a linear field `f = 0.5 + x - 0.5 y + 0.25 z` (truncated to the dimension), which `fpm`
 //!   must reproduce to round-off (values and gradients) and `gradient-only` in its gradient;
-//! * a smooth non-linear field, the 2D field of DESIGN §5 `sin 2x cos y + x y`, extended to the
-//!   family `f_D = sin(2 x_1) prod_{k>=2} cos(x_k) + sum_{k>=2} x_{k-1} x_k`, i.e.
+//! * a smooth non-linear field, the 2D field of METHOD.md §15.1 `sin 2x cos y + x y`,
+//!   extended to the family `f_D = sin(2 x_1) prod_{k>=2} cos(x_k) + sum_{k>=2} x_{k-1} x_k`, i.e.
 //!   `sin 2x` in 1D and `sin 2x cos y cos z + x y + y z` in 3D (so `f_3(x, y, 0) = f_2(x, y)`
 //!   and `f_2(x, 0) = f_1(x)`),
 //!
@@ -40,7 +40,7 @@ use crate::report::{fmt_num, md_table};
 /// The check.
 pub struct Consistency;
 
-/// Smoothing length in lattice spacings (DESIGN §5: `h = 1.3 dx`).
+/// Smoothing length in lattice spacings (METHOD.md §15.1: `h = 1.3 dx`).
 pub const ETA: f64 = 1.3;
 
 /// Relative errors below this are round-off: no observed order is computed from them.
@@ -650,7 +650,7 @@ fn work_precision_plot(study: &Study, dim: usize, dist: &str, class: Class) -> R
     )?)
 }
 
-/// One comparison of the measured behaviour with DESIGN §5.
+/// One comparison of the measured behaviour with METHOD.md §15.1.
 struct Expectation {
     what: String,
     expected: String,
@@ -812,7 +812,7 @@ fn build_report(tier: Tier, plan: &Plan, study: &Study) -> Result<CheckReport, C
         md,
         "\nFields: linear `f = 0.5 + x - 0.5 y + 0.25 z` (truncated to the dimension); smooth \
          `f_D = sin(2 x_1) prod_(k>=2) cos(x_k) + sum_(k>=2) x_(k-1) x_k`, i.e. 1D `sin 2x`, 2D \
-         `sin 2x cos y + x y` (DESIGN §5), 3D `sin 2x cos y cos z + x y + y z` (so that each \
+         `sin 2x cos y + x y` (METHOD.md §15.1), 3D `sin 2x cos y cos z + x y + y z` (so that each \
          restricts to the lower-dimensional one on `z = 0`, `y = 0`)."
     );
     let _ = writeln!(
@@ -853,7 +853,7 @@ fn build_report(tier: Tier, plan: &Plan, study: &Study) -> Result<CheckReport, C
             measured: format!("order {} (n = {n2})", opt_num(oi)),
             agrees: yes_no(oi.is_some_and(|o| o.abs() < 0.5)),
         });
-        // The DESIGN does not say which norm its 2e-2 is in: give the relative L2 (this
+        // METHOD.md §15.1 does not say which norm its 2e-2 is in: give the relative L2 (this
         // check's norm), the relative Linf and the absolute Linf.
         let scale = study
             .runs
@@ -954,7 +954,7 @@ fn build_report(tier: Tier, plan: &Plan, study: &Study) -> Result<CheckReport, C
         measured: format!("gradient {}", fmt_num(go_lin_grad)),
         agrees: round_off_verdict(study, Correction::GradientOnly, go_lin_grad),
     });
-    let _ = writeln!(md, "\n## Expected behaviour (DESIGN §5) against measured\n");
+    let _ = writeln!(md, "\n## Expected behaviour (METHOD.md §15.1) against measured\n");
     let _ = writeln!(
         md,
         "The expectation is a 2D cubic-spline study with `h = 1.3 dx` at 20/40/80 per side; \
@@ -1213,7 +1213,7 @@ mod tests {
         check::<1>();
         check::<2>();
         check::<3>();
-        // The 2D field is DESIGN §5's sin 2x cos y + x y.
+        // The 2D field is METHOD.md §15.1's sin 2x cos y + x y.
         let x = Vect::<2>::new(0.4, 0.7);
         let f = (0.8f64).sin() * (0.7f64).cos() + 0.28;
         assert!((Field::Smooth.eval(&x).0 - f).abs() < 1e-15);

@@ -1,5 +1,5 @@
-//! Check `energy`: energy and momentum conservation of the variational scheme (DESIGN §2
-//! "Variational forces" and "Exact energy in time", §5 item 2).
+//! Check `energy`: energy and momentum conservation of the variational scheme (METHOD.md §6
+//! "Variational forces", §7 "Time integration", §15.2).
 //!
 //! Three parts:
 //!
@@ -1418,8 +1418,8 @@ fn build_report(
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "Energy and momentum conservation of the variational scheme (DESIGN §2 \"Variational \
-         forces\", \"Exact energy in time\"; §5 item 2)."
+        "Energy and momentum conservation of the variational scheme (METHOD.md §6 \"Variational \
+         forces\", §7 \"Time integration\", §15.2)."
     );
     let _ = writeln!(md, "\n## Definitions\n");
     let _ = writeln!(
@@ -1448,7 +1448,7 @@ fn build_report(
          {t30}x{t31}x{t32}) at rest and a projectile block of {p0}x{p1} (3D {p30}x{p31}x{p32}) \
          on top of it, continuing the lattice (no gap), shifted 2 spacings off-centre, moving \
          down at the impact speed; paper steel, perfectly plastic with `Y = 1.2 GPa`; \
-         continuum contact (DESIGN §2: the two bodies couple as one continuum). Speeds: {speeds} \
+         continuum contact (METHOD.md §11.1: the two bodies couple as one continuum). Speeds: {speeds} \
          m/s in 2D, the fastest in 3D. Every variant x smoothing (`constant-scalar`, `tensor`) x \
          viscosity (`off`, `on`: bulk viscosity `c_l = 0.5`, `c_q = 1.0`) in 2D; per variant \
          also the 2D impact at the fastest speed with the Mie-Grueneisen steel \
@@ -1731,7 +1731,7 @@ fn build_report(
             if hs == hn && cs == 0 {
                 " Hourglass control removes the instability where a smaller time step does not, \
                  consistent with growth in the modes the hourglass control penalises (the \
-                 operator's zero-energy modes, DESIGN §6) rather than a time-step limit."
+                 operator's zero-energy modes, METHOD.md §10.1) rather than a time-step limit."
             } else if hs == hn && cs < cn {
                 " Hourglass control removed every instability; halving the Courant number \
                  removed only some, so a time-step limit alone does not explain them."
@@ -1743,7 +1743,7 @@ fn build_report(
     if !failed_runs.is_empty() {
         let _ = writeln!(
             md,
-            "\n**Runs that stopped** (a solver guard, DESIGN §6; their judged errors are measured \
+            "\n**Runs that stopped** (a solver guard, METHOD.md §12.1; their judged errors are measured \
              over the steps they took, up to the onset for an unstable run; the `runs completed` \
              target fails for the variant of a \
              run that stopped while still stable):\n"

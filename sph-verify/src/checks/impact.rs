@@ -1,6 +1,6 @@
 //! Check `impact`: the paper's cylinder-on-substrate impacts (Cherepanov & Gerasimov, Fig. 2
 //! and 3) in 2D plane strain and in 3D, constant scalar against tensor smoothing, quantified
-//! with [`sph_core::metrics::impact_metrics`] (DESIGN §5).
+//! with [`sph_core::metrics::impact_metrics`] (METHOD.md §15.6).
 //!
 //! The scenes are the case files `cases/cylinder-impact-{800,200}-{2d,3d}-tensor.toml`
 //! (compiled in), with the resolution, smoothing, correction, material, hourglass control and
@@ -8,7 +8,7 @@
 //! lattice is symmetric about the impact axis; the substrate thickness is rounded to a whole
 //! number of rows (64 um exactly at dx = 4 and 2 um).
 //!
-//! **Pass criterion** ([`pass_policy`]): the method under test is tensor smoothing with the
+//! **Pass criterion** (`pass_policy`): the method under test is tensor smoothing with the
 //! `fpm` correction, so the check passes when every tensor/fpm run (every speed, dimension,
 //! material, resolution, with or without hourglass control) reaches its end time, every run's
 //! energy-budget error (at every output it reached) is below [`ENERGY_TOL`], and the Fig. 2/3

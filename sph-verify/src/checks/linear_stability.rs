@@ -1,7 +1,7 @@
 //! Check `linear_stability`: eigenvalues of the linearised elastic SPH system on small periodic,
-//! pre-stressed lattices (DESIGN §6): spurious zero-energy modes, negative eigenvalues (tensile
-//! instability) per variant and pre-stress, and the discrete dispersion relation against the
-//! continuum. The study is [`crate::linear_stability::run`]; this check reports it on its own
+//! pre-stressed lattices (METHOD.md §10.1, §15.4): spurious zero-energy modes, negative
+//! eigenvalues (tensile instability) per variant and pre-stress, and the discrete dispersion
+//! relation against the continuum. The study is [`crate::linear_stability::run`]; this check reports it on its own
 //! (the coming `stability` check assembles it with other parts).
 
 use crate::check::{Check, CheckContext, CheckError, CheckReport};

@@ -1,5 +1,5 @@
 //! Check `plate_impact_1d`: symmetric elastic-plastic plate impact in uniaxial strain against
-//! the exact solution of [`crate::exact`] (DESIGN §5; materials of DESIGN §7).
+//! the exact solution of [`crate::exact`] (METHOD.md §15.5; materials of METHOD.md §8.6).
 //!
 //! **Setup.** sph-core with `D = 1` is uniaxial strain: the deviatoric stress is the full 3x3
 //! tensor, so `s_yy = s_zz = -s_xx/2` are tracked and the von Mises yield is reached at
@@ -9,8 +9,8 @@
 //! lattice (`dx = Lp / N`, particles at `(k + 1/2) dx`), mass `rho0 dx`, constant scalar
 //! smoothing `h = 1.3 dx`, `fpm` correction, bulk artificial viscosity [`VISCOSITY`],
 //! compatible energy update, CFL 0.3. Materials: the paper's steel (linear EOS,
-//! `K = 466.7 GPa`, `G = 70 GPa`, `Y = 1.2 GPa`) and the Mie-Grueneisen steel of DESIGN §7 with
-//! its yield replaced by 1.2 GPa; the exact solution's material is built from the solver's
+//! `K = 466.7 GPa`, `G = 70 GPa`, `Y = 1.2 GPa`) and the Mie-Grueneisen steel of METHOD.md
+//! §8.6 with its yield replaced by 1.2 GPa; the exact solution's material is built from the solver's
 //! [`Material`] by [`exact_material`], so both use the same numbers.
 //!
 //! **Measurement.** At `t1 = 0.4 Lp / U_pre` and `t2 = 0.8 Lp / U_pre` (`U_pre` the exact
@@ -61,7 +61,7 @@ pub const ETA: f64 = 1.3;
 /// Courant number.
 pub const CFL: f64 = 0.3;
 
-/// Yield stress of both materials (Pa): the DESIGN §3 reading of the paper's 1.2 MPa.
+/// Yield stress of both materials (Pa): the METHOD.md §13 reading of the paper's 1.2 MPa.
 pub const YIELD_STRESS: f64 = 1.2e9;
 
 /// Impact speeds `V` (relative speed of the plates, m/s): the paper's.
@@ -1488,7 +1488,7 @@ fn intro_md(md: &mut String, plan: &Plan, cases: &[Case], elapsed: f64) {
         md,
         "Materials (the solver's `Material`; the exact solution's `PlateMaterial` is built from \
          the same struct, field by field, so both use the same numbers):\n\n\
-         - `{}`: rho0 = {}, {:?}, {:?}\n- `{}`: rho0 = {}, {:?}, {:?} (DESIGN §7 \
+         - `{}`: rho0 = {}, {:?}, {:?}\n- `{}`: rho0 = {}, {:?}, {:?} (METHOD.md §8.6 \
          Mie-Grueneisen steel with the yield raised from 0.34 GPa to 1.2 GPa: the exact \
          solution's perfectly plastic material at the paper's yield)\n",
         lin.name,
@@ -1501,7 +1501,7 @@ fn intro_md(md: &mut String, plan: &Plan, cases: &[Case], elapsed: f64) {
         mg.strength
     );
     md.push_str(
-        "Choices. `h = 1.3 dx` is the project's standard (DESIGN §5); h = 1.1-1.5 dx changes \
+        "Choices. `h = 1.3 dx` is the project's standard (METHOD.md §15.5); h = 1.1-1.5 dx changes \
          little (measured while setting up this check, quadratic viscosity only, N = 400, \
          800 m/s paper steel: HEL error 6.5-9 % against 8 % at 1.3 dx). With `fpm` in 1D every particle, the free \
          rear surfaces included, has a well-conditioned correction (`fallbacks` in \
@@ -1852,7 +1852,7 @@ fn acceptance_md(
          V between two neighbouring particles) excites a particle-to-particle alternating \
          velocity pattern that stays behind the plastic wave, as a slowly moving packet near \
          the interface (the thick band in the whole-plate profiles). It is the spurious \
-         zero-energy mode of DESIGN §6: the corrected gradient of an odd-even pattern on a \
+         zero-energy mode of METHOD.md §10.1: the corrected gradient of an odd-even pattern on a \
          regular lattice vanishes, so neither the stress nor the viscosity (computed with the \
          same operator) sees or damps it. Its amplitude (column `odd-even u`, relative to \
          V/2) shrinks only slowly with resolution, and the conservative hourglass control \

@@ -26,10 +26,10 @@
 //!   protruding particle of the disc is not on a lattice axis, so `radius_max` overstates the
 //!   undeformed bar's radius (3.36 mm for R0 = 3.2 mm at R0/dx = 8) and that bias is stretched
 //!   with the foot. All three are reported at t = 0 too, so the lattice's own bias is visible.
-//! * `radius x R0/R(t=0)` ([`normalised_radius`]): the compared radius scaled by its own t = 0
+//! * `radius x R0/R(t=0)` (`normalised_radius`): the compared radius scaled by its own t = 0
 //!   reading, removing the lattice disc's area error; reported, not compared.
 //!
-//! Pass ([`pass_policy`]): every tensor run (the method under test) completes; every run has
+//! Pass (`pass_policy`): every tensor run (the method under test) completes; every run has
 //! an energy-budget error `|E(t) - E(0)| / KE(0)` below [`ENERGY_TOL`] at every output it
 //! reached; at Standard and Full also the validation target (length within [`LENGTH_TARGET`]
 //! and radius within [`RADIUS_TARGET`] of the band centres) for the tensor run at the finest

@@ -1,4 +1,4 @@
-//! Check `wave_speed`: elastic wave speeds (DESIGN §5, item 3).
+//! Check `wave_speed`: elastic wave speeds (METHOD.md §15.3).
 //!
 //! **What is measured.** The phase speed `c = omega / k` of one long-wavelength standing
 //! longitudinal mode in a domain periodic along the wave, from the mode's oscillation in time:
@@ -1256,7 +1256,7 @@ fn build_report(tier: Tier, study: Study) -> Result<CheckReport, CheckError> {
     let _ = writeln!(
         md,
         "\nThe paper's steel uses the paper's moduli (`E = 200 GPa`, `G = 70 GPa`, so `K = 466.7 \
-         GPa`, `nu = 0.43`; DESIGN §3, §7) with the linear EOS; copper is the Taylor-benchmark \
+         GPa`, `nu = 0.43`; METHOD.md §8.6, §13) with the linear EOS; copper is the Taylor-benchmark \
          copper (`E = 117 GPa`, `nu = 0.35`) made purely elastic."
     );
 
