@@ -5,6 +5,13 @@
 //!
 //! All code is generic over the spatial dimension `D` (1, 2 or 3) through nalgebra's fixed-size
 //! types; the inner loops are monomorphised over `D` and the kernel shape.
+//!
+//! `METHOD.md` at the repository root states the method as this crate implements it; module
+//! documentation cites its sections as `METHOD.md §N`.
+
+// The AVX2 kernels of `neighbours` and `operator` and the disjoint-write buffer of
+// `neighbours` are the only unsafe code; each block must say why it is sound.
+#![warn(clippy::undocumented_unsafe_blocks)]
 
 pub mod contact;
 pub mod diagnostics;

@@ -572,6 +572,7 @@ struct SharedOut {
 
 // SAFETY: used only for writes to disjoint indices (see `build_transpose`).
 unsafe impl Send for SharedOut {}
+// SAFETY: as for `Send`: threads sharing it write only to disjoint indices.
 unsafe impl Sync for SharedOut {}
 
 impl SharedOut {
