@@ -11,12 +11,12 @@
 //!   components (e.g. `s_zz` in plane strain) are then tracked automatically.
 //! * Velocity gradient `L_jk = dv_j / dx_k`, strain rate `D = sym(L)`, spin `W = (L - L^T)/2`.
 //! * The von Mises equivalent stress `sqrt(3/2 s:s)` is what this module compares with the
-//!   yield stress (the brief calls it `J2`; it is `sqrt(3 J2)` in the usual invariant notation).
+//!   yield stress (often loosely called `J2`; it is `sqrt(3 J2)` in the usual invariant notation).
 //!
 //! The module is self-contained: it depends on no other `sph-core` module.
 //!
 //! Choice made here: the objective stress rate is the Jaumann rate integrated by forward Euler,
-//! `s* = s + dt [2G dev(D) + W s - s W]`, as specified. Under a rigid rotation the first-order
+//! `s* = s + dt [2G dev(D) + W s - s W]` (METHOD.md §8.3). Under a rigid rotation the first-order
 //! part of the update preserves the invariants exactly; the second-order remainder makes
 //! `|s|` grow by exactly `dt^2 |W s - s W|^2` per step (see the objectivity tests), i.e. an
 //! O(dt) drift over a fixed rotation angle.
