@@ -1,4 +1,4 @@
-//! Contact between bodies and rigid walls (paper §1.1, end; DESIGN §2 "Boundary and contact").
+//! Contact between bodies and rigid walls (paper §1.1, end; METHOD.md §11).
 //!
 //! * `ContactMode::Continuum` (the paper's condition) runs no code here: particles of all
 //!   bodies share one corrected operator, so normal stress and velocity are continuous across

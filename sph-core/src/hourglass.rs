@@ -1,5 +1,5 @@
 //! Hourglass control: a conservative stabilisation of the spurious zero-energy modes of the
-//! particle-collocated corrected gradient (DESIGN §6), after Ganzenmüller (2015), in a form
+//! particle-collocated corrected gradient (METHOD.md §10), after Ganzenmüller (2015), in a form
 //! that keeps the energy budget exact.
 //!
 //! Over the reference configuration `X` (the particles when the run starts) with fixed gather

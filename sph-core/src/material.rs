@@ -1,7 +1,7 @@
 //! Materials: equations of state (EOS) for the pressure and strength models for the
 //! deviatoric stress.
 //!
-//! Conventions (DESIGN.md sections 2, 3, 7):
+//! Conventions (METHOD.md §1, §8, §13):
 //!
 //! * SI units throughout; specific internal energy `e` in J/kg; temperature in K.
 //! * Cauchy stress `sigma = -p I + s`, with the deviatoric stress `s` stored as a full symmetric
@@ -11,12 +11,12 @@
 //!   components (e.g. `s_zz` in plane strain) are then tracked automatically.
 //! * Velocity gradient `L_jk = dv_j / dx_k`, strain rate `D = sym(L)`, spin `W = (L - L^T)/2`.
 //! * The von Mises equivalent stress `sqrt(3/2 s:s)` is what this module compares with the
-//!   yield stress (the brief calls it `J2`; it is `sqrt(3 J2)` in the usual invariant notation).
+//!   yield stress (often loosely called `J2`; it is `sqrt(3 J2)` in the usual invariant notation).
 //!
 //! The module is self-contained: it depends on no other `sph-core` module.
 //!
 //! Choice made here: the objective stress rate is the Jaumann rate integrated by forward Euler,
-//! `s* = s + dt [2G dev(D) + W s - s W]`, as specified. Under a rigid rotation the first-order
+//! `s* = s + dt [2G dev(D) + W s - s W]` (METHOD.md §8.3). Under a rigid rotation the first-order
 //! part of the update preserves the invariants exactly; the second-order remainder makes
 //! `|s|` grow by exactly `dt^2 |W s - s W|^2` per step (see the objectivity tests), i.e. an
 //! O(dt) drift over a fixed rotation angle.
@@ -867,7 +867,7 @@ impl Material {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Presets (DESIGN.md section 7)
+// Presets (METHOD.md §8.6)
 // ---------------------------------------------------------------------------------------------
 
 const PAPER_STEEL_E: f64 = 200e9;
@@ -875,7 +875,7 @@ const PAPER_STEEL_G: f64 = 70e9;
 
 /// The paper's stainless steel (Cherepanov & Gerasimov): `rho0 = 7870`, linear EOS with
 /// `K = E G / (3 (3G - E)) = 466.67 GPa` from the paper's `E = 200 GPa`, `G = 70 GPa` (which
-/// imply `nu = 0.43`, DESIGN.md section 3), perfect plasticity with `Y = 1.2 GPa` (the
+/// imply `nu = 0.43`, METHOD.md §13), perfect plasticity with `Y = 1.2 GPa` (the
 /// project's reading of the printed 1.2 MPa). Uses the paper's bulk modulus, not
 /// `rho0 c0^2 ~ 165 GPa` of a Mie-Grueneisen steel.
 pub fn paper_steel() -> Material {
@@ -1019,7 +1019,7 @@ pub fn preset_names() -> &'static [&'static str] {
     PRESET_NAMES
 }
 
-/// A material from DESIGN.md section 7 by name (see [`preset_names`]); the material's `name`
+/// A material from METHOD.md §8.6 by name (see [`preset_names`]); the material's `name`
 /// is the preset name. `None` for an unknown name.
 pub fn preset(name: &str) -> Option<Material> {
     Some(match name {

@@ -1,5 +1,5 @@
-//! Linear stability of the discrete elastic SPH operator (DESIGN §6): eigenvalues of the
-//! linearised system on small periodic, pre-stressed lattices, against the continuum
+//! Linear stability of the discrete elastic SPH operator (METHOD.md §10.1, §15.4): eigenvalues
+//! of the linearised system on small periodic, pre-stressed lattices, against the continuum
 //! dispersion relation, with the tensile-instability (negative eigenvalue) and spurious
 //! zero-energy (hourglass) mode counts.
 //!

@@ -364,14 +364,11 @@ impl<const D: usize> Model<D> {
 }
 
 /// `F = -L^T(V sigma)`: the SPH forces of the stresses `sigma` on particles of volumes `vol`,
-/// with `op` the operator built at their positions. The solver has no call yet for the forces
-/// of a given state, so the model assembles them itself, here and nowhere else.
+/// with `op` the operator built at their positions, by the solver's own
+/// [`crate::solver::variational_forces`] (eq. 16).
 fn assemble_forces<const D: usize>(op: &CorrectedOperator<D>, vol: &[f64], sigma: &[Mat<D>]) -> Vec<Vect<D>> {
     let s: Vec<Mat<D>> = sigma.iter().zip(vol).map(|(sig, vi)| sig * *vi).collect();
-    let mut f = vec![Vect::<D>::zeros(); s.len()];
-    op.apply_transpose(&s, &mut f);
-    for fi in f.iter_mut() {
-        *fi = -*fi;
-    }
+    let mut f = Vec::new();
+    crate::solver::variational_forces(op, &s, &mut f);
     f
 }

@@ -1,5 +1,5 @@
-//! The variational elastic-plastic step (paper eq. 12-16, METHOD.md §3) and its time
-//! integrator (METHOD.md §5), assembled from the physics packages a scene declares
+//! The variational elastic-plastic step (paper eq. 12-16, METHOD.md §6) and its time
+//! integrator (METHOD.md §7), assembled from the physics packages a scene declares
 //! ([`packages`]).
 //!
 //! **Integrator (kick-drift-kick with a compatible energy update).** With forces
@@ -677,7 +677,7 @@ impl<const D: usize> Solver<D> {
             .for_each(|(i, r)| *r *= (-l[i].trace() * dt).exp());
     }
 
-    /// Guards (METHOD.md §5.4): non-finite values, non-positive density, lost neighbours.
+    /// Guards (METHOD.md §12.1): non-finite values, non-positive density, lost neighbours.
     fn check_state(&self) -> Result<(), SimulationError> {
         let p = &self.state.particles;
         let st = &self.state;
@@ -835,7 +835,7 @@ impl<const D: usize> Solver<D> {
 }
 
 /// The variational forces, eq. 16: `F = -L^T(S)` with `S_i = V_i sigma_i`, the exact adjoint
-/// of the velocity-gradient operator `L` (METHOD.md §3.3), so that `sum_i v_i . F_i =
+/// of the velocity-gradient operator `L` (METHOD.md §6.2), so that `sum_i v_i . F_i =
 /// -sum_i S_i : L_i(v)` for every velocity field.
 pub fn variational_forces<const D: usize>(
     op: &CorrectedOperator<D>,

@@ -1,6 +1,6 @@
-//! The equation of state: the pressure of every particle (METHOD.md §4.1) and the CFL
+//! The equation of state: the pressure of every particle (METHOD.md §8.2) and the CFL
 //! time-step vote, `dt = cfl min_i h_min,i / (c_i + |v_i|)` with `c` the longitudinal sound
-//! speed (METHOD.md §5.3).
+//! speed (METHOD.md §7.5).
 
 use rayon::prelude::*;
 

@@ -1,4 +1,4 @@
-//! Hourglass control as a package (the numerics are in [`crate::hourglass`], METHOD.md §4.5):
+//! Hourglass control as a package (the numerics are in [`crate::hourglass`], METHOD.md §10):
 //! its reference pair data follow the particles on every re-sort (no private particle
 //! order), its forces are added after `-L^T(V sigma)`, and its power is booked into the
 //! internal energy per half kick, so the stored hourglass energy is part of `u`.

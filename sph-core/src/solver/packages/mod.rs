@@ -3,7 +3,7 @@
 //! the stress, the forces, the heating, the time-step vote and the diagnostics, and advances
 //! its own state in the drift. The [`Plan`] lists the packages a scene declares, and the
 //! integrator ([`Solver::step`](super::Solver::step)) calls them at fixed points of the
-//! kick-drift-kick step (METHOD.md §5), a handful of virtual calls per step; each package's
+//! kick-drift-kick step (METHOD.md §7, §14), a handful of virtual calls per step; each package's
 //! loops are monomorphised over the dimension `D`.
 //!
 //! The packages, in the order the plan calls them:

@@ -1,5 +1,5 @@
 //! Contact between separable bodies and rigid walls as one package (the penalties are in
-//! [`crate::contact`], METHOD.md §4.7). Both add to one external force `f_ext`, whose work the
+//! [`crate::contact`], METHOD.md §11). Both add to one external force `f_ext`, whose work the
 //! integrator books as boundary work; they share the per-particle spacing and stiffness,
 //! which is computed only for the particles a pair or a wall touches.
 

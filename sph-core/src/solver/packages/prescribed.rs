@@ -1,4 +1,4 @@
-//! Prescribed particles (METHOD.md §4.6): particles whose velocity is given (`Some(0)`:
+//! Prescribed particles (METHOD.md §7.6): particles whose velocity is given (`Some(0)`:
 //! fixed). They keep it through the kicks, and the work the continuum does on them is booked
 //! as boundary work.
 

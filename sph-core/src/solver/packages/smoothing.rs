@@ -1,4 +1,4 @@
-//! Smoothing evolution (METHOD.md §2.2): the density-scaled scalar `h = eta (m/rho)^(1/D)`
+//! Smoothing evolution (METHOD.md §3): the density-scaled scalar `h = eta (m/rho)^(1/D)`
 //! or the paper's tensor, eq. 18 (`dG/dt = -G L`), optionally with the anisotropy limiter.
 //! Constant scalar smoothing has no package: its kernels are built once and only permuted.
 

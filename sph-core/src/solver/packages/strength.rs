@@ -1,5 +1,5 @@
 //! Shear strength: the deviatoric stress (Jaumann rate) and, where a material is plastic, the
-//! radial return with its internal variables (METHOD.md §4.2-4.3).
+//! radial return with its internal variables (METHOD.md §8.3-8.5).
 //!
 //! Particles are grouped by material once per re-sort; the strength model is matched once
 //! per group, so an elastic material runs only the Jaumann update (no plastic state, no

@@ -1,4 +1,4 @@
-//! Bulk artificial viscosity (METHOD.md §4.4): a viscous pressure
+//! Bulk artificial viscosity (METHOD.md §9): a viscous pressure
 //! `q = rho (c_l c h |tr L| + c_q h^2 (tr L)^2)` in compression (`tr L < 0`), zero otherwise,
 //! with `c` the longitudinal sound speed and `h` the smallest principal smoothing length. As
 //! part of `sigma` it keeps the adjoint structure, and its heating is in the energy budget.
@@ -37,7 +37,7 @@ impl<const D: usize> Package<D> for BulkViscosity {
         )
     }
 
-    /// `p_total_i += q_i` (METHOD.md §4.4).
+    /// `p_total_i += q_i` (METHOD.md §9).
     fn pressure(
         &mut self,
         state: &State<D>,

@@ -211,7 +211,7 @@ pub(super) fn acceptance(st: &Study, m: &BTreeMap<String, f64>) -> (bool, String
     ));
     let nq = nyquist_spurious(2) as f64;
     c.push((
-        "8x8 periodic lattice, fpm, h = 1.2 dx and 1.5 dx: 6 spurious zero modes (DESIGN §6)".into(),
+        "8x8 periodic lattice, fpm, h = 1.2 dx and 1.5 dx: 6 spurious zero modes (METHOD.md §10.1)".into(),
         format!(
             "{} and {}",
             num("spurious_zero_modes_fpm"),

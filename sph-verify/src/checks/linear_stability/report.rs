@@ -44,7 +44,7 @@ fn curve_at(b: &BlochResult, dir: usize, kdx: f64) -> Option<(f64, Option<f64>)>
 pub(super) fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion], tier: Tier) -> String {
     let num = |k: &str| m.get(k).copied().map_or("-".to_owned(), fmt_num);
     let mut md = String::new();
-    let _ = writeln!(md, "## Linear stability of the discrete operator (DESIGN §6)\n");
+    let _ = writeln!(md, "## Linear stability of the discrete operator (METHOD.md §15.4)\n");
     let _ = writeln!(
         md,
         "**Setup.** Periodic lattices of spacing `dx = 1` (1D {:?}, 2D {:?}{}), regular and jittered by \
@@ -88,10 +88,10 @@ pub(super) fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion],
         .collect();
     md.push_str(&md_table(&["criterion", "measured", "met"], &rows));
 
-    // ---- DESIGN §6 claims
+    // ---- METHOD.md §10.1 claims
     let _ = writeln!(
         md,
-        "\n### DESIGN §6 \"spurious zero-energy modes\" against our numbers\n"
+        "\n### METHOD.md §10.1 \"spurious zero-energy modes\" against our numbers\n"
     );
     let z = Prestress::Zero;
     let mut rows: Vec<Vec<String>> = Vec::new();
@@ -181,7 +181,7 @@ pub(super) fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion],
             yes_no(c.spurious == 0),
         ]);
     }
-    md.push_str(&md_table(&["DESIGN says", "measured", "agrees"], &rows));
+    md.push_str(&md_table(&["METHOD.md says", "measured", "agrees"], &rows));
     let _ = writeln!(
         md,
         "\n\"Agrees\" uses: counts exactly; \"exactly zero\" = below 1e-10 and Nyquist share > 0.99; \
