@@ -2,24 +2,33 @@
 //!
 //! ```text
 //! sph-verify list                                   the checks and what they do
-//! sph-verify run [NAMES...] [--tier T] [--out DIR]  run checks (all by default), write reports
+//! sph-verify run [NAMES...] [--tier T] [--out DIR] [--force]
+//!                                                   run checks (all by default), write reports
 //! sph-verify scene FILE.toml [--out DIR]            run a user scene
 //! ```
 //!
 //! `run` writes `DIR/<check>/` per check (atomically, see `sph_verify::report`) and
 //! `DIR/index.md`. When only some checks are named, the index keeps the entries of the other
 //! registered checks, read back from their existing `DIR/<check>/metrics.json` and
-//! `report.md` (marked "earlier run"). Exit code: 0 if every check run passed, 1 if any failed
-//! or errored, 2 for usage errors (such as an unknown check name).
+//! `report.md` (marked "earlier run"). `run` refuses, before running anything, to replace a
+//! report of a higher tier than the one asked for (such as the committed full-tier reports
+//! by a standard run) unless `--force` is given; its default `--out` is `runs/reports`, outside
+//! the committed `reports/`. Exit code: 0 if every check run passed, 1 if
+//! any failed or errored, 2 for usage errors (such as an unknown check name or a refused
+//! replacement). `scene` exits with 130 when stopped by SIGINT or SIGTERM (after its
+//! current step, with its results so far written; a second signal exits at once).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::{Parser, Subcommand};
 
 use sph_verify::check::{check_names, run_check, Check, CheckContext, Tier};
-use sph_verify::report::{fmt_seconds, read_index_entry, write_index, write_report, IndexEntry, Status};
+use sph_verify::report::{
+    fmt_seconds, read_index_entry, write_index, write_report, IndexEntry, MetricsFile, Status,
+};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -41,7 +50,8 @@ enum Command {
     /// Run checks (all registered ones if no names are given) and write their reports.
     ///
     /// Each check's report goes to DIR/<check>/ (replaced only once the new report is
-    /// complete; a check that errors keeps its previous report). DIR/index.md lists every
+    /// complete; a check that errors keeps its previous report; a report of a higher tier
+    /// is replaced only with --force). DIR/index.md lists every
     /// registered check that has a result: when names are given, the entries of the other
     /// checks are read back from their existing DIR/<check>/metrics.json and report.md.
     /// Exit code 0 if all checks run passed, 1 otherwise, 2 for usage errors.
@@ -52,22 +62,32 @@ enum Command {
         /// (minutes), full (long).
         #[arg(long, value_enum, default_value_t = Tier::Standard)]
         tier: Tier,
-        /// Output folder of the reports.
-        #[arg(long, default_value = "reports")]
+        /// Output folder of the reports. The default is outside the committed `reports/`
+        /// (git-ignored); regenerate those with `--out reports` at their tier.
+        #[arg(long, default_value = "runs/reports")]
         out: PathBuf,
+        /// Replace existing reports even when they were run at a higher tier (by default
+        /// that is refused, so that a quick or standard run does not overwrite the committed
+        /// full-tier reports).
+        #[arg(long)]
+        force: bool,
         /// Do not show progress bars (they are also hidden when stderr is not a terminal or
         /// CI=true).
         #[arg(long)]
         no_progress: bool,
     },
     /// Run the scene described by a TOML file (see cases/).
+    ///
+    /// Results go to OUT/<scene>/ when the run completes and to OUT/<scene>.failed/ when it
+    /// fails or is interrupted (never replacing a completed result). SIGINT or SIGTERM
+    /// finishes the current step, writes the results so far and exits with 130.
     Scene {
         /// The scene file.
         file: PathBuf,
         /// Output folder of the run.
         #[arg(long, default_value = "runs")]
         out: PathBuf,
-        /// Do not show progress bars.
+        /// Do not show progress (a bar on a terminal, else a log line every few seconds).
         #[arg(long)]
         no_progress: bool,
     },
@@ -112,6 +132,27 @@ fn install_panic_hook() {
     }));
 }
 
+/// Set by SIGINT or SIGTERM during `scene`: the run stops after its current step.
+static INTERRUPT: AtomicBool = AtomicBool::new(false);
+
+/// On the first SIGINT/SIGTERM, ask the run to stop after its current step; on a second one,
+/// exit at once (the user insists).
+fn install_interrupt_handler() {
+    let r = ctrlc::set_handler(|| {
+        if INTERRUPT.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!(
+            "interrupted: finishing the current step and writing the results so far (again to quit at once)"
+        );
+    });
+    if let Err(e) = r {
+        eprintln!(
+            "warning: cannot handle SIGINT/SIGTERM ({e}); an interrupted run will keep only its time series"
+        );
+    }
+}
+
 fn main() -> ExitCode {
     install_panic_hook();
     let cli = Cli::parse();
@@ -124,23 +165,36 @@ fn main() -> ExitCode {
             names,
             tier,
             out,
+            force,
             no_progress,
         } => cmd_run(
             &sph_verify::checks::registry(),
             &names,
-            tier,
+            RunOptions {
+                tier,
+                force,
+                progress: !no_progress,
+            },
             &out,
-            !no_progress,
             &mut std::io::stdout(),
         ),
         Command::Scene {
             file,
             out,
             no_progress,
-        } => sph_verify::scene_cmd::run_scene(&file, &out, !no_progress)
-            .map(|()| true)
-            .map_err(CliError::Failed),
+        } => {
+            install_interrupt_handler();
+            sph_verify::scene_cmd::run_scene(&file, &out, !no_progress, &INTERRUPT)
+                .map(|()| true)
+                .map_err(CliError::Failed)
+        }
     };
+    if INTERRUPT.load(Ordering::Relaxed) && result.is_err() {
+        if let Err(e) = &result {
+            eprintln!("error: {}", e.message());
+        }
+        return ExitCode::from(130);
+    }
     match result {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(1),
@@ -193,16 +247,54 @@ fn select<'r>(registry: &'r [Box<dyn Check>], names: &[String]) -> Result<Vec<&'
         .collect())
 }
 
+/// How `run` runs its checks.
+#[derive(Clone, Copy, Debug)]
+struct RunOptions {
+    tier: Tier,
+    /// Replace reports of a higher tier.
+    force: bool,
+    progress: bool,
+}
+
+/// The selected checks whose existing report in `out_root` was run at a higher tier than
+/// `tier`, with that tier (read from its metrics.json).
+fn higher_tier_reports(selected: &[&dyn Check], out_root: &Path, tier: Tier) -> Vec<(String, Tier)> {
+    selected
+        .iter()
+        .filter_map(|c| {
+            let m = MetricsFile::read(&out_root.join(c.name()).join("metrics.json")).ok()?;
+            (m.tier > tier).then(|| (c.name().to_owned(), m.tier))
+        })
+        .collect()
+}
+
 /// Run the selected checks, write their reports and the index. `Ok(true)` if all passed.
 fn cmd_run(
     registry: &[Box<dyn Check>],
     names: &[String],
-    tier: Tier,
+    opts: RunOptions,
     out_root: &Path,
-    progress: bool,
     out: &mut dyn Write,
 ) -> Result<bool, CliError> {
+    let RunOptions {
+        tier,
+        force,
+        progress,
+    } = opts;
     let selected = select(registry, names)?;
+    let higher = higher_tier_reports(&selected, out_root, tier);
+    if !force && !higher.is_empty() {
+        let list: Vec<String> = higher
+            .iter()
+            .map(|(n, t)| format!("{} ({t})", out_root.join(n).display()))
+            .collect();
+        return Err(CliError::Usage(format!(
+            "refusing to replace report{} of a higher tier than {tier}: {}; run at that tier, \
+             choose another --out, or pass --force",
+            if higher.len() == 1 { "" } else { "s" },
+            list.join(", ")
+        )));
+    }
     std::fs::create_dir_all(out_root)
         .map_err(|e| CliError::Failed(format!("cannot create {}: {e}", out_root.display())))?;
     if selected.is_empty() {
@@ -268,7 +360,14 @@ fn cmd_run(
 mod tests {
     use super::*;
     use sph_verify::check::{unique_temp_dir, CheckError, CheckReport};
-    use sph_verify::report::MetricsFile;
+
+    fn quick() -> RunOptions {
+        RunOptions {
+            tier: Tier::Quick,
+            force: false,
+            progress: false,
+        }
+    }
 
     struct Fake {
         name: &'static str,
@@ -324,9 +423,8 @@ mod tests {
         let err = cmd_run(
             &registry(true, false),
             &["gamma".into()],
-            Tier::Quick,
+            quick(),
             &root,
-            false,
             &mut Vec::new(),
         )
         .unwrap_err();
@@ -339,7 +437,7 @@ mod tests {
     fn run_all_then_some_merges_the_index() {
         let root = unique_temp_dir("cli-run").unwrap();
         let mut out = Vec::new();
-        assert!(cmd_run(&registry(true, false), &[], Tier::Quick, &root, false, &mut out).unwrap());
+        assert!(cmd_run(&registry(true, false), &[], quick(), &root, &mut out).unwrap());
         let s = String::from_utf8(out).unwrap();
         assert!(s.contains("alpha") && s.contains("PASS") && s.contains("2/2 passed"));
         assert!(root.join("alpha/metrics.json").is_file());
@@ -349,15 +447,7 @@ mod tests {
         // in the index from its metrics.json.
         let before = std::fs::read_to_string(root.join("beta/report.md")).unwrap();
         let mut out = Vec::new();
-        assert!(!cmd_run(
-            &registry(true, true),
-            &["beta".into()],
-            Tier::Quick,
-            &root,
-            false,
-            &mut out
-        )
-        .unwrap());
+        assert!(!cmd_run(&registry(true, true), &["beta".into()], quick(), &root, &mut out).unwrap());
         let s = String::from_utf8(out).unwrap();
         assert!(s.contains("FAILED") && s.contains("diverged at step 7"));
         assert_eq!(
@@ -374,9 +464,8 @@ mod tests {
         assert!(!cmd_run(
             &registry(false, false),
             &["alpha".into()],
-            Tier::Quick,
+            quick(),
             &root,
-            false,
             &mut Vec::new()
         )
         .unwrap());
@@ -389,6 +478,57 @@ mod tests {
             .filter(|n| n.starts_with('.'))
             .collect();
         assert!(leftovers.is_empty(), "{leftovers:?}");
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    /// A lower-tier run refuses, before running anything, to replace a report of a higher
+    /// tier (the committed full-tier reports); `--force` replaces it; the same or a higher
+    /// tier replaces it without asking.
+    #[test]
+    fn lower_tier_run_refuses_to_replace_a_higher_tier_report() {
+        let root = unique_temp_dir("cli-tier").unwrap();
+        let at = |tier, force| RunOptions {
+            tier,
+            force,
+            progress: false,
+        };
+        let reg = registry(true, false);
+        assert!(cmd_run(
+            &reg,
+            &["alpha".into()],
+            at(Tier::Full, false),
+            &root,
+            &mut Vec::new()
+        )
+        .unwrap());
+        let full = std::fs::read_to_string(root.join("alpha/metrics.json")).unwrap();
+
+        let err = cmd_run(&reg, &[], at(Tier::Standard, false), &root, &mut Vec::new()).unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        let alpha = root.join("alpha").display().to_string();
+        assert!(
+            err.message().contains(&format!("{alpha} (full)")),
+            "{}",
+            err.message()
+        );
+        assert!(err.message().contains("--force"), "{}", err.message());
+        assert_eq!(
+            std::fs::read_to_string(root.join("alpha/metrics.json")).unwrap(),
+            full
+        );
+        assert!(!root.join("beta").exists(), "nothing ran");
+
+        assert!(cmd_run(
+            &reg,
+            &["alpha".into()],
+            at(Tier::Full, false),
+            &root,
+            &mut Vec::new()
+        )
+        .unwrap());
+        assert!(cmd_run(&reg, &[], at(Tier::Quick, true), &root, &mut Vec::new()).unwrap());
+        let m = MetricsFile::read(&root.join("alpha/metrics.json")).unwrap();
+        assert_eq!(m.tier, Tier::Quick);
         std::fs::remove_dir_all(&root).unwrap();
     }
 }

@@ -1,0 +1,327 @@
+//! `sph-verify scene FILE.toml [--out DIR]`: run a user scene from a TOML file.
+//!
+//! Writes `DIR/<scene>/timeseries.csv` (diagnostics at `t = 0` and at every output time,
+//! appended and flushed at each one, so a run stopped early keeps its series so far),
+//! `DIR/<scene>/metrics.json` (final diagnostics, the largest relative energy error, run time,
+//! and whether the run completed or was interrupted) and, when the scene asks for it,
+//! ParaView frames (`frame_NNNNN.vtu` and `series.pvd`, rewritten after every frame) under
+//! the scene's `[output] directory` (in the same `<scene>/` folder when both directories are
+//! the same, as by default).
+//!
+//! Nothing completed is lost (see [`place`]): both folders are checked before any compute,
+//! filled under fresh hidden names and moved into place at the end, as `<scene>/` when the
+//! run completed and as `<scene>.failed/` beside it when it did not. A run that goes unstable
+//! also writes `last_good_state.csv` (the state before the failing step) and marks
+//! `completed: false` with the error; one stopped by `interrupt` (SIGINT/SIGTERM in the CLI)
+//! finishes its current step and marks `completed: false, interrupted: true`. Both make the
+//! command fail.
+
+pub mod place;
+
+use std::cell::{Cell, RefCell};
+use std::fmt::Write as _;
+use std::fs;
+use std::io::{BufWriter, Write as _};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use sph_core::diagnostics::Diagnostics;
+use sph_core::run::{build_solver, run_schedule, solver_config, Stopped};
+use sph_core::scene::Scene;
+use sph_core::solver::{Solver, State};
+
+use place::Staging;
+
+/// Run the scene described by the TOML file `path`, writing its output under `out_dir`;
+/// `progress` says whether progress is shown (see [`crate::progress::RunProgress`]). The run
+/// stops between two steps once `interrupt` is set, and keeps what it computed so far.
+pub fn run_scene(path: &Path, out_dir: &Path, progress: bool, interrupt: &AtomicBool) -> Result<(), String> {
+    let scene = Scene::from_file(path).map_err(|e| e.to_string())?;
+    match scene.dimension {
+        1 => run_dim::<1>(&scene, out_dir, progress, interrupt),
+        2 => run_dim::<2>(&scene, out_dir, progress, interrupt),
+        3 => run_dim::<3>(&scene, out_dir, progress, interrupt),
+        d => Err(format!(
+            "{}: field `scene.dimension`: {d} is not 1, 2 or 3",
+            scene.source
+        )),
+    }
+}
+
+/// The diagnostics columns of `timeseries.csv`.
+pub const TIMESERIES_HEADER: &str = "t,step,dt,kinetic,internal,boundary_work,total,energy_rel_err,\
+momentum_x,momentum_y,momentum_z,angular_x,angular_y,angular_z,rho_min,rho_max,neighbours_min,\
+neighbours_mean,neighbours_max,fallbacks,fallbacks_total,limited_total,v_max,aspect_max,eps_p_max,\
+penalty_energy,hourglass_energy";
+
+/// Relative energy error of `d` against the initial diagnostics `d0`, relative to the
+/// initial kinetic plus internal energy (or 1 J if both are zero).
+pub fn energy_rel_err(d: &Diagnostics, d0: &Diagnostics) -> f64 {
+    let scale = (d0.kinetic + d0.internal.abs()).max(f64::MIN_POSITIVE);
+    (d.total - d0.total).abs() / scale
+}
+
+fn csv_row(d: &Diagnostics, d0: &Diagnostics) -> String {
+    let f = |x: f64| {
+        if x.is_finite() {
+            format!("{x:e}")
+        } else {
+            "failed".to_owned()
+        }
+    };
+    let mut s = String::new();
+    let vals = [
+        d.t,
+        d.step as f64,
+        d.dt,
+        d.kinetic,
+        d.internal,
+        d.boundary_work,
+        d.total,
+        energy_rel_err(d, d0),
+        d.momentum[0],
+        d.momentum[1],
+        d.momentum[2],
+        d.angular_momentum[0],
+        d.angular_momentum[1],
+        d.angular_momentum[2],
+        d.rho_min,
+        d.rho_max,
+        d.neighbours_min as f64,
+        d.neighbours_mean,
+        d.neighbours_max as f64,
+        d.fallbacks as f64,
+        d.fallbacks_total as f64,
+        d.limited_total as f64,
+        d.v_max,
+        d.aspect_max,
+        d.eps_p_max,
+        d.penalty_energy,
+        d.hourglass_energy,
+    ];
+    for (k, v) in vals.iter().enumerate() {
+        if k > 0 {
+            s.push(',');
+        }
+        s.push_str(&f(*v));
+    }
+    s
+}
+
+fn last_good_csv<const D: usize>(st: &State<D>) -> String {
+    let p = &st.particles;
+    let mut s = String::from("id,body,material");
+    for k in 0..D {
+        let _ = write!(s, ",x{k}");
+    }
+    for k in 0..D {
+        let _ = write!(s, ",v{k}");
+    }
+    s.push_str(",mass,density,internal_energy\n");
+    for i in 0..p.len() {
+        let _ = write!(s, "{},{},{}", p.id[i], p.body[i], p.material[i]);
+        for k in 0..D {
+            let _ = write!(s, ",{:e}", p.x[i][k]);
+        }
+        for k in 0..D {
+            let _ = write!(s, ",{:e}", p.v[i][k]);
+        }
+        let _ = writeln!(s, ",{:e},{:e},{:e}", p.m[i], p.rho[i], st.u[i]);
+    }
+    s
+}
+
+/// `timeseries.csv`, one row per output, flushed as it is written.
+struct TimeSeries {
+    file: BufWriter<fs::File>,
+}
+
+impl TimeSeries {
+    fn create(path: &Path) -> std::io::Result<Self> {
+        let mut file = BufWriter::new(fs::File::create(path)?);
+        writeln!(file, "{TIMESERIES_HEADER}")?;
+        Ok(Self { file })
+    }
+
+    fn row(&mut self, d: &Diagnostics, d0: &Diagnostics) -> std::io::Result<()> {
+        writeln!(self.file, "{}", csv_row(d, d0))?;
+        self.file.flush()
+    }
+}
+
+fn run_dim<const D: usize>(
+    scene: &Scene,
+    out_dir: &Path,
+    progress: bool,
+    interrupt: &AtomicBool,
+) -> Result<(), String> {
+    let start = Instant::now();
+    // Every folder is checked (and its staging folder made) before any compute.
+    let results = Staging::create(out_dir, &scene.name, "--out")?;
+    let frames = if !scene.output.vtk {
+        None
+    } else if results.same_parent(&scene.output.directory) {
+        Some(None)
+    } else {
+        match Staging::create(&scene.output.directory, &scene.name, "[output] directory") {
+            Ok(s) => Some(Some(s)),
+            Err(e) => {
+                results.discard();
+                return Err(format!("{}: {e}", scene.source));
+            }
+        }
+    };
+    let frame_dir: Option<PathBuf> = frames
+        .as_ref()
+        .map(|f| f.as_ref().map_or_else(|| results.dir.clone(), |s| s.dir.clone()));
+    let discard = |results: Staging, frames: Option<Option<Staging>>| {
+        results.discard();
+        if let Some(Some(f)) = frames {
+            f.discard();
+        }
+    };
+    let mut series = match TimeSeries::create(&results.dir.join("timeseries.csv")) {
+        Ok(s) => s,
+        Err(e) => {
+            let e = format!(
+                "cannot write {}: {e}",
+                results.dir.join("timeseries.csv").display()
+            );
+            discard(results, frames);
+            return Err(e);
+        }
+    };
+    let mut solver = match build_solver::<D>(scene, solver_config(scene)) {
+        Ok((s, _)) => s,
+        Err(e) => {
+            discard(results, frames);
+            return Err(e.to_string());
+        }
+    };
+
+    let mut schedule = scene.output_schedule();
+    let end = scene.time.end;
+    if schedule.last().is_none_or(|&t| t < end * (1.0 - 1e-12)) {
+        schedule.push(end);
+    }
+    let mut bar = crate::progress::RunProgress::new(&scene.name, end, progress);
+    let mut pvd: Vec<(f64, String)> = Vec::new();
+    // The first output error stops the run (the rest would not be written either).
+    let io_error: RefCell<Option<String>> = RefCell::new(None);
+    let io_failed = Cell::new(false);
+    let mut d0: Option<Diagnostics> = None;
+    let (diags, stopped) = run_schedule(
+        &mut solver,
+        &schedule,
+        |s: &Solver<D>, k, d: &Diagnostics| {
+            let d0 = d0.get_or_insert_with(|| d.clone());
+            let fail = |e: String| {
+                io_failed.set(true);
+                io_error.borrow_mut().get_or_insert(e);
+            };
+            if let Err(e) = series.row(d, d0) {
+                fail(format!("cannot write timeseries.csv: {e}"));
+            }
+            if let Some(dir) = &frame_dir {
+                let name = format!("frame_{k:05}.vtu");
+                if let Err(e) = fs::write(dir.join(&name), sph_core::output::vtu_string(s)) {
+                    fail(format!("cannot write {}: {e}", dir.join(&name).display()));
+                }
+                pvd.push((s.state.t, name));
+                if let Err(e) = sph_core::output::write_pvd(&dir.join("series.pvd"), &pvd) {
+                    fail(format!("cannot write {}: {e}", dir.join("series.pvd").display()));
+                }
+            }
+        },
+        |s: &Solver<D>| bar.update(s.state.step, s.state.t, s.dt_last),
+        || interrupt.load(Ordering::Relaxed) || io_failed.get(),
+    );
+    bar.finish();
+    drop(series);
+    let io_error = io_error.into_inner();
+    let interrupted = matches!(stopped, Some(Stopped::Interrupted)) && io_error.is_none();
+    let err: Option<String> = match &stopped {
+        Some(Stopped::Failed(e)) => Some(e.to_string()),
+        Some(Stopped::Interrupted) if interrupted => Some(format!(
+            "interrupted at step {}, t = {:.6e} s",
+            solver.state.step, solver.state.t
+        )),
+        _ => io_error.clone(),
+    };
+    let wall = start.elapsed().as_secs_f64();
+    let d0 = &diags[0];
+    let last = diags.last().expect("t = 0 is always recorded");
+    let emax = diags.iter().map(|d| energy_rel_err(d, d0)).fold(0.0, f64::max);
+    let completed = err.is_none();
+    let json = serde_json::json!({
+        "scene": scene.name,
+        "source": scene.source,
+        "dimension": D,
+        "particles": solver.len(),
+        "steps": solver.state.step,
+        "time": solver.state.t,
+        "wall_seconds": wall,
+        "completed": completed,
+        "interrupted": interrupted,
+        "error": err,
+        "energy_rel_err_max": if emax.is_finite() { serde_json::json!(emax) } else { serde_json::Value::Null },
+        "stages": solver.stages,
+        "final": if last.total.is_finite() { serde_json::to_value(last).unwrap_or_default() } else { serde_json::Value::Null },
+    });
+    let mut files: Vec<(&str, String)> = vec![(
+        "metrics.json",
+        serde_json::to_string_pretty(&json).unwrap_or_default(),
+    )];
+    let mut wrote_last_good = false;
+    if matches!(stopped, Some(Stopped::Failed(_))) {
+        if let Some(good) = &solver.last_good {
+            files.push(("last_good_state.csv", last_good_csv(good)));
+            wrote_last_good = true;
+        }
+    }
+    for (f, text) in &files {
+        if let Err(e) = fs::write(results.dir.join(f), text) {
+            // The run's folder stays under its hidden name rather than be published without
+            // its metrics; say where it is.
+            return Err(format!(
+                "cannot write {}: {e} (the run's other files are in {})",
+                results.dir.join(f).display(),
+                results.dir.display()
+            ));
+        }
+    }
+    if let Some(Some(f)) = frames {
+        f.publish(completed)?;
+    }
+    let dest = results.publish(completed)?;
+    match err {
+        None => {
+            eprintln!(
+                "{}: {} particles, {} steps, {:.2} s, largest relative energy error {:.2e}; results in {}",
+                scene.name,
+                solver.len(),
+                solver.state.step,
+                wall,
+                emax,
+                dest.display()
+            );
+            Ok(())
+        }
+        Some(e) if interrupted => Err(format!(
+            "{}: {e}; the results so far are in {}",
+            scene.name,
+            dest.display()
+        )),
+        Some(e) => Err(format!(
+            "{}: run stopped: {e}; the results so far{} are in {}",
+            scene.name,
+            if wrote_last_good {
+                " and the last good state"
+            } else {
+                ""
+            },
+            dest.display()
+        )),
+    }
+}
