@@ -70,14 +70,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (diags, err) = run::run_schedule(
         &mut solver,
         &scene.output_schedule(),
-        |_, _| {},
+        |_, _, _| {},
         |s| {
             let d = s.diagnostics();
             kinetic.push((d.t, d.kinetic));
         },
+        || false,
     );
-    if let Some(e) = err {
-        return Err(e.into());
+    match err {
+        Some(run::Stopped::Failed(e)) => return Err(e.into()),
+        Some(run::Stopped::Interrupted) => return Err("interrupted".into()),
+        None => {}
     }
     let (first, last) = (&diags[0], &diags[diags.len() - 1]);
 

@@ -724,19 +724,29 @@ impl<const D: usize> Solver<D> {
     /// Advance to time `t_end` (the last step is shortened to land on it), calling
     /// `on_step` after every step. The time step is computed once per step.
     pub fn advance_to(&mut self, t_end: f64, mut on_step: impl FnMut(&Self)) -> Result<(), SimulationError> {
-        while self.state.t < t_end * (1.0 - 1e-12) {
-            let mut dt = self.time_step();
-            let remaining = t_end - self.state.t;
-            if dt > remaining {
-                dt = remaining;
-            } else if dt > 0.5 * remaining && dt < remaining {
-                // Two nearly equal steps rather than a sliver at the end.
-                dt = 0.5 * remaining;
-            }
-            self.step_dt(dt)?;
+        while !self.reached(t_end) {
+            self.step_towards(t_end)?;
             on_step(self);
         }
         Ok(())
+    }
+
+    /// True once the state's time is at `t_end` (to a relative 1e-12).
+    pub fn reached(&self, t_end: f64) -> bool {
+        self.state.t >= t_end * (1.0 - 1e-12)
+    }
+
+    /// One step of [`Solver::advance_to`]: the time step, shortened to land on `t_end`
+    /// (two nearly equal steps rather than a sliver at the end). Returns the step taken.
+    pub fn step_towards(&mut self, t_end: f64) -> Result<f64, SimulationError> {
+        let mut dt = self.time_step();
+        let remaining = t_end - self.state.t;
+        if dt > remaining {
+            dt = remaining;
+        } else if dt > 0.5 * remaining && dt < remaining {
+            dt = 0.5 * remaining;
+        }
+        self.step_dt(dt)
     }
 
     /// Diagnostics of the current state.

@@ -44,7 +44,10 @@ fn curve_at(b: &BlochResult, dir: usize, kdx: f64) -> Option<(f64, Option<f64>)>
 pub(super) fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion], tier: Tier) -> String {
     let num = |k: &str| m.get(k).copied().map_or("-".to_owned(), fmt_num);
     let mut md = String::new();
-    let _ = writeln!(md, "## Linear stability of the discrete operator (METHOD.md §15.4)\n");
+    let _ = writeln!(
+        md,
+        "## Linear stability of the discrete operator (METHOD.md §15.4)\n"
+    );
     let _ = writeln!(
         md,
         "**Setup.** Periodic lattices of spacing `dx = 1` (1D {:?}, 2D {:?}{}), regular and jittered by \
