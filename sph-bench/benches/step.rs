@@ -16,7 +16,8 @@
 //! is a benchmark bug. Throughput is in particle-steps.
 //!
 //! `cargo bench -p sph-bench --bench step` runs everything (a few minutes); `-- --test` is a
-//! smoke run (each benchmark one step); `-- 3d_n97336` selects one set.
+//! smoke run (each benchmark one step); `-- 3d_n97336` selects one set; `-- stage_strength`
+//! the strength stage alone (elastic against elastic-plastic).
 
 use std::time::{Duration, Instant};
 
@@ -255,6 +256,68 @@ fn dimension<const D: usize>(c: &mut Criterion, n: usize) {
     g.finish();
 }
 
+/// Stage benchmark `stage_strength`: the strength package's drift update alone (Jaumann
+/// rate, plus the radial return for the plastic material), 1 thread, on the 3D start state of
+/// the whole-step cases with tensor smoothing; an iteration advances the deviatoric stress by
+/// the start state's time step with its velocity gradient, restarting from the start state
+/// every `SEGMENT` iterations. The whole-step difference between the materials is within
+/// the noise of a shared machine; this isolates the stage where they differ.
+fn strength_stage(c: &mut Criterion) {
+    let n = 97_336;
+    let p1 = pool(1);
+    let mut g = c.benchmark_group("stage_strength");
+    g.sampling_mode(SamplingMode::Flat)
+        .sample_size(20)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_millis(1500));
+    for (mname, mat) in [
+        ("elastic", material::paper_steel_elastic()),
+        ("plastic", material::paper_steel()),
+    ] {
+        let config = SolverConfig {
+            smoothing: SmoothingModel::Tensor,
+            ..Default::default()
+        };
+        let p = impact_block::<3>(n, mat.rho0);
+        let np = p.len();
+        let case = Case {
+            name: format!("3d_n{np}_{mname}_tensor"),
+            start: State::new(p, vec![None; np]),
+            materials: vec![mat.clone()],
+            config,
+        };
+        let mut s = p1.install(|| {
+            let mut s = build(&case, case.start.clone());
+            for _ in 0..PRE_STEPS {
+                step_or_panic(&mut s, &case.name);
+            }
+            s
+        });
+        let start = s.state.clone();
+        let dt = s.dt_last;
+        g.throughput(Throughput::Elements(np as u64));
+        let mut done = 0u64;
+        g.bench_function(BenchmarkId::new(case.name.as_str(), "1t"), |b| {
+            b.iter_custom(|iters| {
+                p1.install(|| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        if done.is_multiple_of(SEGMENT) {
+                            s.state.clone_from(&start);
+                        }
+                        let t0 = Instant::now();
+                        assert!(s.advance_package("strength", dt), "no strength package");
+                        total += t0.elapsed();
+                        done += 1;
+                    }
+                    total
+                })
+            })
+        });
+    }
+    g.finish();
+}
+
 fn two_d(c: &mut Criterion) {
     dimension::<2>(c, 40_000);
 }
@@ -263,5 +326,5 @@ fn three_d(c: &mut Criterion) {
     dimension::<3>(c, 97_336);
 }
 
-criterion_group!(benches, two_d, three_d);
+criterion_group!(benches, two_d, three_d, strength_stage);
 criterion_main!(benches);

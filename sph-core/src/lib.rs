@@ -9,9 +9,11 @@
 //! `METHOD.md` at the repository root states the method as this crate implements it; module
 //! documentation cites its sections as `METHOD.md §N`.
 
-// The AVX2 kernels of `neighbours` and `operator` and the disjoint-write buffer of
-// `neighbours` are the only unsafe code; each block must say why it is sound.
+// The AVX2 kernels of `neighbours` and `operator`, the disjoint-write buffer of `neighbours`
+// and the per-material scatter of `solver::packages::strength` are the only unsafe code; each
+// block must say why it is sound.
 #![warn(clippy::undocumented_unsafe_blocks)]
+#![warn(missing_docs)]
 
 pub mod contact;
 pub mod diagnostics;

@@ -90,6 +90,10 @@ enum Command {
         /// Do not show progress (a bar on a terminal, else a log line every few seconds).
         #[arg(long)]
         no_progress: bool,
+        /// Print the plan (the physics packages the step calls and the fields they register)
+        /// and exit without running.
+        #[arg(long)]
+        plan: bool,
     },
 }
 
@@ -178,10 +182,17 @@ fn main() -> ExitCode {
             &out,
             &mut std::io::stdout(),
         ),
+        Command::Scene { file, plan: true, .. } => sph_verify::scene_cmd::plan_text(&file)
+            .map(|text| {
+                print!("{text}");
+                true
+            })
+            .map_err(CliError::Failed),
         Command::Scene {
             file,
             out,
             no_progress,
+            plan: false,
         } => {
             install_interrupt_handler();
             sph_verify::scene_cmd::run_scene(&file, &out, !no_progress, &INTERRUPT)

@@ -53,7 +53,7 @@ pub enum Variant {
     GradientOnly,
     /// Plain SPH.
     None,
-    /// `fpm` with the hourglass control of [`sph_core::hourglass`] (`alpha =`
+    /// `fpm` with the hourglass control of [`crate::hourglass`] (`alpha =`
     /// [`HOURGLASS_ALPHA`] unless given otherwise).
     FpmStabilised,
 }

@@ -180,6 +180,49 @@ impl TimeSeries {
     }
 }
 
+/// The plan the scene in `path` declares: the packages its solver calls, in order, and the
+/// per-particle fields they register (`sph-verify scene FILE --plan`). Builds the particles
+/// and the solver, but takes no step.
+pub fn plan_text(path: &Path) -> Result<String, String> {
+    let scene = Scene::from_file(path).map_err(|e| e.to_string())?;
+    match scene.dimension {
+        1 => plan_dim::<1>(&scene),
+        2 => plan_dim::<2>(&scene),
+        3 => plan_dim::<3>(&scene),
+        d => Err(format!(
+            "{}: field `scene.dimension`: {d} is not 1, 2 or 3",
+            scene.source
+        )),
+    }
+}
+
+fn plan_dim<const D: usize>(scene: &Scene) -> Result<String, String> {
+    let (solver, _) = build_solver::<D>(scene, solver_config(scene)).map_err(|e| e.to_string())?;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "scene {} ({}D, {} particles): the step calls, in order,",
+        scene.name,
+        D,
+        solver.len()
+    );
+    for line in solver.plan_description() {
+        let _ = writeln!(s, "  {line}");
+    }
+    let _ = writeln!(
+        s,
+        "registered per-particle fields (besides x, v, m, rho, g, ids and u):"
+    );
+    let fields = solver.state.fields.describe();
+    if fields.is_empty() {
+        let _ = writeln!(s, "  (none)");
+    }
+    for f in fields {
+        let _ = writeln!(s, "  {} ({} bytes, package {})", f.name, f.bytes, f.owner);
+    }
+    Ok(s)
+}
+
 fn run_dim<const D: usize>(
     scene: &Scene,
     out_dir: &Path,
