@@ -113,9 +113,11 @@ fn pvd_files(pvd: &Path) -> Vec<String> {
         .collect()
 }
 
-/// Read a `.vtu` at header level: an unstructured grid of `n` points, complete to its last tag.
+/// Read a `.vtu` at header level: an unstructured grid of `n` points, complete to its last tag
+/// (the appended binary block read as lossy text).
 fn check_vtu(path: &Path, n: u64) {
-    let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let bytes = fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let text = String::from_utf8_lossy(&bytes);
     assert!(text.starts_with("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\""));
     assert!(
         text.contains(&format!("<Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">")),

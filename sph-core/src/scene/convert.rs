@@ -1,6 +1,7 @@
 //! Raw (serde) scene -> typed [`Scene`]: names resolved, defaults filled, shapes checked;
 //! every error names the file, the field and the reason.
 
+use std::num::NonZeroUsize;
 use std::path::PathBuf;
 
 use super::build::FillCache;
@@ -333,12 +334,26 @@ impl Ctx<'_> {
 
         let output = match raw.output {
             None => Output::default(),
-            Some(o) => Output {
-                vtk: o.vtk.unwrap_or(false),
-                directory: o
-                    .directory
-                    .map_or_else(|| Output::default().directory, PathBuf::from),
-            },
+            Some(o) => {
+                let every = match o.vtk_every_particle {
+                    None => Some(NonZeroUsize::MIN),
+                    Some(k) => usize::try_from(k).ok().and_then(NonZeroUsize::new),
+                };
+                let Some(vtk_every_particle) = every else {
+                    return Err(self.err(
+                        "output.vtk_every_particle",
+                        format!("{} is not an integer >= 1", o.vtk_every_particle.unwrap_or(0)),
+                    ));
+                };
+                Output {
+                    vtk: o.vtk.unwrap_or(false),
+                    directory: o
+                        .directory
+                        .map_or_else(|| Output::default().directory, PathBuf::from),
+                    vtk_format: o.vtk_format.unwrap_or_default(),
+                    vtk_every_particle,
+                }
+            }
         };
 
         Ok(Scene {
@@ -453,5 +468,27 @@ mod tests {
         );
         let e = parse(&edit("end = 1.0", "end = 1.0\nisolated = \"fly\"")).unwrap_err();
         assert!(e.field.contains("isolated"), "{e}");
+    }
+
+    /// `[output] vtk_format` and `vtk_every_particle`: defaults, values as given, and a wrong
+    /// value named with its field.
+    #[test]
+    fn output_vtk_format_and_every_particle() {
+        let with = |keys: &str| parse(&format!("{BASE}\n[output]\nvtk = true\n{keys}\n"));
+        let s = with("").unwrap();
+        assert_eq!(s.output.vtk_format, crate::output::VtkFormat::Binary);
+        assert_eq!(s.output.vtk_every_particle.get(), 1);
+        let s = with("vtk_format = \"ascii\"\nvtk_every_particle = 4").unwrap();
+        assert_eq!(s.output.vtk_format, crate::output::VtkFormat::Ascii);
+        assert_eq!(s.output.vtk_every_particle.get(), 4);
+        let e = with("vtk_format = \"hdf5\"").unwrap_err();
+        assert!(e.field.contains("output.vtk_format"), "{e}");
+        for bad in ["0", "-2"] {
+            let e = with(&format!("vtk_every_particle = {bad}")).unwrap_err();
+            assert_eq!(e.field, "output.vtk_every_particle", "{e}");
+            assert!(e.reason.contains(bad), "{e}");
+        }
+        let e = with("vtk_every_particle = 1.5").unwrap_err();
+        assert!(e.field.contains("output.vtk_every_particle"), "{e}");
     }
 }

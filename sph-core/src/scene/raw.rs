@@ -6,6 +6,7 @@ use super::SmoothingKind;
 use crate::geometry::Lattice;
 use crate::material::{Eos, Strength};
 use crate::operator::Correction;
+use crate::output::VtkFormat;
 use crate::smoothing::AnisotropyLimiter;
 use crate::solver::{ContactMode, EnergyUpdate, IsolatedParticles, Viscosity};
 
@@ -178,4 +179,6 @@ pub(super) struct RawWall {
 pub(super) struct RawOutput {
     pub(super) vtk: Option<bool>,
     pub(super) directory: Option<String>,
+    pub(super) vtk_format: Option<VtkFormat>,
+    pub(super) vtk_every_particle: Option<i64>,
 }

@@ -1,5 +1,6 @@
 //! The public scene types: one per table of the schema (`cases/README.md`).
 
+use std::num::NonZeroUsize;
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
@@ -9,6 +10,7 @@ use super::Scene;
 use crate::geometry::{Lattice, Shape};
 use crate::material::Material;
 use crate::operator::Correction;
+use crate::output::VtkFormat;
 use crate::smoothing::AnisotropyLimiter;
 #[cfg(doc)]
 use crate::smoothing::SmoothingModel;
@@ -212,6 +214,11 @@ pub struct Output {
     /// `directory` (optional, default `"runs"`): where large dumps go (git-ignored), relative
     /// to the working directory of the run.
     pub directory: PathBuf,
+    /// `vtk_format` (optional, default `"binary"`): `"binary"` (appended raw) or `"ascii"`.
+    pub vtk_format: VtkFormat,
+    /// `vtk_every_particle` (optional, default 1): write only the particles whose id is a
+    /// multiple of this (a sparse output for large runs); an integer >= 1.
+    pub vtk_every_particle: NonZeroUsize,
 }
 
 impl Default for Output {
@@ -219,6 +226,8 @@ impl Default for Output {
         Self {
             vtk: false,
             directory: PathBuf::from("runs"),
+            vtk_format: VtkFormat::Binary,
+            vtk_every_particle: NonZeroUsize::MIN,
         }
     }
 }

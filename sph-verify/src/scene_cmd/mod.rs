@@ -29,6 +29,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use sph_core::diagnostics::Diagnostics;
+use sph_core::output::{write_vtu_file, FrameOptions, InitialPositions};
 use sph_core::run::{build_solver, run_schedule, solver_config, Stopped};
 use sph_core::scene::Scene;
 use sph_core::solver::{Solver, State};
@@ -284,6 +285,7 @@ fn run_dim<const D: usize>(
     let io_error: RefCell<Option<String>> = RefCell::new(None);
     let io_failed = Cell::new(false);
     let mut d0: Option<Diagnostics> = None;
+    let mut initial: Option<InitialPositions> = None;
     let (diags, stopped) = run_schedule(
         &mut solver,
         &schedule,
@@ -298,7 +300,14 @@ fn run_dim<const D: usize>(
             }
             if let Some(dir) = &frame_dir {
                 let name = format!("frame_{k:05}.vtu");
-                if let Err(e) = fs::write(dir.join(&name), sph_core::output::vtu_string(s)) {
+                // The first output is the state at t = 0: the reference of `displacement`.
+                let initial = initial.get_or_insert_with(|| InitialPositions::of(&s.state));
+                let opts = FrameOptions {
+                    format: scene.output.vtk_format,
+                    every_particle: scene.output.vtk_every_particle,
+                    initial: Some(initial),
+                };
+                if let Err(e) = write_vtu_file(&dir.join(&name), s, &opts) {
                     fail(format!("cannot write {}: {e}", dir.join(&name).display()));
                 }
                 pvd.push((s.state.t, name));
