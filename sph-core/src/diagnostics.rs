@@ -114,3 +114,70 @@ pub enum FailureCause {
     #[error("equation of state: {0}")]
     Eos(String),
 }
+
+/// How an energy-budget error `|E - E_0|` (`E = kinetic + internal - boundary work`,
+/// [`Diagnostics::total`]) is made relative: the one place each normalisation is defined, so
+/// that every check and report names the one it uses (METHOD.md §7.2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EnergyNorm {
+    /// `|E - E_0| / K_0`, the initial kinetic energy (runs that start with zero internal
+    /// energy: impacts, Taylor bar, plate impact, stability cases).
+    InitialKinetic,
+    /// `|E - E_0| / (K_0 + |U_0|)`, initial kinetic plus the magnitude of the initial internal
+    /// energy (any scene: `sph-verify scene`, the energy check's reference).
+    InitialKineticInternal,
+    /// `|E - E_0| / |E_0|`, the initial total (the wave-speed runs, whose total is their
+    /// kinetic energy).
+    InitialTotal,
+}
+
+impl EnergyNorm {
+    /// The scale `|E - E_0|` is divided by (never below the smallest positive `f64`, so an
+    /// at-rest start gives a finite number instead of 0/0).
+    pub fn scale(self, d0: &Diagnostics) -> f64 {
+        let s = match self {
+            Self::InitialKinetic => d0.kinetic,
+            Self::InitialKineticInternal => d0.kinetic + d0.internal.abs(),
+            Self::InitialTotal => d0.total.abs(),
+        };
+        s.max(f64::MIN_POSITIVE)
+    }
+
+    /// The relative energy error of `d` against the initial diagnostics `d0`.
+    pub fn rel_err(self, d: &Diagnostics, d0: &Diagnostics) -> f64 {
+        (d.total - d0.total).abs() / self.scale(d0)
+    }
+
+    /// The formula, for reports.
+    pub fn formula(self) -> &'static str {
+        match self {
+            Self::InitialKinetic => "|E - E0| / K0",
+            Self::InitialKineticInternal => "|E - E0| / (K0 + |U0|)",
+            Self::InitialTotal => "|E - E0| / |E0|",
+        }
+    }
+}
+
+#[cfg(test)]
+mod energy_norm_tests {
+    use super::*;
+
+    #[test]
+    fn energy_norms_divide_by_their_stated_scale() {
+        let d0 = Diagnostics {
+            kinetic: 4.0,
+            internal: -1.0,
+            total: 3.0,
+            ..Default::default()
+        };
+        let d = Diagnostics {
+            total: 3.5,
+            ..Default::default()
+        };
+        assert_eq!(EnergyNorm::InitialKinetic.rel_err(&d, &d0), 0.5 / 4.0);
+        assert_eq!(EnergyNorm::InitialKineticInternal.rel_err(&d, &d0), 0.5 / 5.0);
+        assert_eq!(EnergyNorm::InitialTotal.rel_err(&d, &d0), 0.5 / 3.0);
+        let rest = Diagnostics::default();
+        assert!(EnergyNorm::InitialKinetic.rel_err(&d, &rest).is_finite());
+    }
+}

@@ -44,7 +44,7 @@ use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use sph_core::diagnostics::{cross3, pad3};
+use sph_core::diagnostics::{cross3, pad3, EnergyNorm};
 use sph_core::material::{self, Material};
 use sph_core::operator::{build_from_tensors, Correction, OperatorConfig};
 use sph_core::solver::{EnergyUpdate, IsolatedParticles, Solver, SolverConfig, State, Viscosity};
@@ -644,7 +644,7 @@ fn run_one<const D: usize>(spec: &RunSpec) -> RunResult {
         .map(|i| p.m[i] * (p.x[i] - c).norm() * p.v[i].norm())
         .sum();
     let d0 = s.diagnostics();
-    let e_ref = d0.kinetic + d0.internal.abs();
+    let e_ref = EnergyNorm::InitialKineticInternal.scale(&d0);
     let mut held = e_ref + d0.boundary_work.abs();
     let (p0, j0) = momenta(&s, &c);
     res.identity_err = solver_identity(&s);

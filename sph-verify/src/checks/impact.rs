@@ -26,6 +26,7 @@ use std::time::Instant;
 
 use crate::impact_metrics::{impact_metrics, ImpactGeometry, ImpactMetrics};
 use sph_core::diagnostics::SimulationError;
+use sph_core::diagnostics::EnergyNorm;
 use sph_core::geometry::Shape;
 use sph_core::material;
 use sph_core::operator::Correction;
@@ -453,7 +454,7 @@ fn run_dim<const D: usize>(job: &Job) -> Outcome {
         out.samples.push(Sample {
             t,
             m,
-            energy_err: (d.total - d0.total).abs() / d0.kinetic,
+            energy_err: EnergyNorm::InitialKinetic.rel_err(&d, &d0),
             steps: solver.state.step,
             wall: start.elapsed().as_secs_f64(),
             eps_p_max: d.eps_p_max,

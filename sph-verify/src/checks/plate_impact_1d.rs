@@ -36,6 +36,7 @@ use std::fmt::Write as _;
 use std::time::Instant;
 
 use sph_core::material::{self, Eos, Material, Strength};
+use sph_core::diagnostics::EnergyNorm;
 use sph_core::operator::{Correction, OperatorConfig};
 use sph_core::solver::{EnergyUpdate, Solver, SolverConfig, State, Viscosity};
 use sph_core::{Domain, Particles, SmoothingModel, Vect};
@@ -627,7 +628,7 @@ fn run_job(job: &Job, exact: &Exact) -> Outcome {
     out.steps = solver.state.step;
     out.fallbacks_total = solver.fallbacks_total;
     let d = solver.diagnostics();
-    out.energy_err = (d.total - d0.total).abs() / d0.kinetic;
+    out.energy_err = EnergyNorm::InitialKinetic.rel_err(&d, &d0);
     let p0: f64 = solver.state.particles.m.iter().map(|m| m * 0.5 * speed).sum();
     out.momentum_err = d.momentum[0].abs() / p0;
     out.symmetry_err = symmetry_error(&solver, exact.plastic().behind.longitudinal_stress);

@@ -42,6 +42,7 @@ use std::fmt::Write as _;
 use std::time::Instant;
 
 use sph_core::run::{build_solver, solver_config};
+use sph_core::diagnostics::EnergyNorm;
 use sph_core::scene::{Scene, SmoothingKind};
 
 use crate::check::{Cell, Check, CheckContext, CheckError, CheckReport, Table, Tier};
@@ -243,7 +244,7 @@ fn run_job(job: &Job) -> Outcome {
         }
         out.dt_min = dt_min;
         let d = solver.diagnostics();
-        let err = (d.total - d0.total).abs() / d0.kinetic;
+        let err = EnergyNorm::InitialKinetic.rel_err(&d, &d0);
         out.history.push((t, measure(&solver.state.particles, dx), err));
         out.eps_p_max = d.eps_p_max;
         out.aspect_max = out.aspect_max.max(d.aspect_max);

@@ -46,6 +46,7 @@ use std::fmt::Write as _;
 use std::time::Instant;
 
 use sph_core::material::{self, Eos, Material, Strength};
+use sph_core::diagnostics::EnergyNorm;
 use sph_core::operator::{build_from_tensors, Correction, OperatorConfig};
 use sph_core::solver::{EnergyUpdate, Solver, SolverConfig, State};
 use sph_core::{Domain, Mat, Particles, SmoothingModel, Vect};
@@ -576,7 +577,7 @@ fn run_job<const D: usize>(job: &Job) -> Outcome {
     }
     out.wall_seconds = start.elapsed().as_secs_f64();
     let d1 = solver.diagnostics();
-    out.energy_change = (d1.total - d0.total).abs() / d0.total;
+    out.energy_change = EnergyNorm::InitialTotal.rel_err(&d1, &d0);
     out.fallbacks = solver.fallbacks_total;
     match fit_frequency(dt, &a, k * c_exact) {
         Ok((w, res)) => {

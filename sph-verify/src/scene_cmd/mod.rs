@@ -29,6 +29,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use sph_core::diagnostics::Diagnostics;
+use sph_core::diagnostics::EnergyNorm;
 use sph_core::output::{write_vtu_file, FrameOptions, InitialPositions};
 use sph_core::run::{build_solver, run_schedule, solver_config, Stopped};
 use sph_core::scene::Scene;
@@ -61,8 +62,7 @@ penalty_energy,hourglass_energy";
 /// Relative energy error of `d` against the initial diagnostics `d0`, relative to the
 /// initial kinetic plus internal energy (or 1 J if both are zero).
 pub fn energy_rel_err(d: &Diagnostics, d0: &Diagnostics) -> f64 {
-    let scale = (d0.kinetic + d0.internal.abs()).max(f64::MIN_POSITIVE);
-    (d.total - d0.total).abs() / scale
+    EnergyNorm::InitialKineticInternal.rel_err(d, d0)
 }
 
 fn csv_row(d: &Diagnostics, d0: &Diagnostics) -> String {

@@ -5,6 +5,7 @@
 use std::time::Instant;
 
 use sph_core::material::{Eos, Material, Strength};
+use sph_core::diagnostics::EnergyNorm;
 use sph_core::operator::{Correction, OperatorConfig};
 use sph_core::solver::{Solver, SolverConfig};
 use sph_core::{smoothing, Particles, SmoothingModel, Vect};
@@ -219,7 +220,6 @@ pub fn drive(
         aspect_max: d0.aspect_max,
         ..Default::default()
     };
-    let ke0 = d0.kinetic.max(f64::MIN_POSITIVE);
     while solver.state.t < t_end * (1.0 - 1e-12) {
         if solver.state.step >= max_steps {
             st.error = Some(format!(
@@ -241,7 +241,7 @@ pub fn drive(
             }
         }
         let d = solver.diagnostics();
-        st.energy_err = st.energy_err.max((d.total - d0.total).abs() / ke0);
+        st.energy_err = st.energy_err.max(EnergyNorm::InitialKinetic.rel_err(&d, &d0));
         st.aspect_max = st.aspect_max.max(d.aspect_max);
         st.eps_p_max = st.eps_p_max.max(d.eps_p_max);
         let p = &solver.state.particles;

@@ -40,6 +40,7 @@ use std::panic::{self, AssertUnwindSafe};
 use std::time::Instant;
 
 use sph_core::material::{self, Material};
+use sph_core::diagnostics::EnergyNorm;
 use sph_core::operator::{build_from_tensors, Correction, OperatorConfig};
 use sph_core::scene::Scene;
 use sph_core::solver::{Solver, SolverConfig, State};
@@ -204,7 +205,7 @@ fn stable_at(
                 fmt_num(v0)
             ));
         }
-        let de = (d.total - d0.total).abs() / d0.kinetic;
+        let de = EnergyNorm::InitialKinetic.rel_err(&d, &d0);
         let dp = (0..2)
             .map(|k| (d.momentum[k] - d0.momentum[k]).abs())
             .fold(0.0, f64::max)
