@@ -114,6 +114,8 @@ impl Scene {
         let dx = self.discretisation.dx;
         let lattice = self.discretisation.lattice;
         let tol = BOUNDARY_TOLERANCE * dx;
+        // Memory and output volume from the estimated count, before any particle exists.
+        self.check_limits()?;
 
         let mut x = Vec::new();
         let mut body = Vec::new();

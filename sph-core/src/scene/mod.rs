@@ -22,6 +22,7 @@
 
 mod build;
 mod convert;
+pub mod limits;
 mod raw;
 mod schema;
 #[cfg(test)]
@@ -120,19 +121,38 @@ pub struct Scene {
 const AXES: [&str; 3] = ["x", "y", "z"];
 
 impl Scene {
-    /// Parse and validate a scene file. The file name is used in messages.
+    /// Parse and validate a scene file. The file name is used in messages. Files larger than
+    /// [`limits::MAX_SCENE_FILE_BYTES`] are refused without being read whole (a bounded read,
+    /// so that `/dev/zero` or a huge file cannot exhaust memory).
     pub fn from_file(path: &Path) -> Result<Scene, SceneError> {
+        use std::io::Read;
         let source = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| SceneError {
+        let err = |reason: String| SceneError {
             file: source.clone(),
             field: String::new(),
-            reason: format!("cannot read the scene file: {e}"),
-        })?;
-        let text = String::from_utf8(bytes).map_err(|e| SceneError {
-            file: source.clone(),
-            field: String::new(),
-            reason: format!("not UTF-8 text: {e}"),
-        })?;
+            reason,
+        };
+        let cap = limits::MAX_SCENE_FILE_BYTES;
+        let file = std::fs::File::open(path).map_err(|e| err(format!("cannot read the scene file: {e}")))?;
+        if let Ok(meta) = file.metadata() {
+            if meta.is_file() && meta.len() > cap {
+                return Err(err(format!(
+                    "the scene file is {} bytes, more than the limit of {cap} bytes",
+                    meta.len()
+                )));
+            }
+        }
+        // Devices and pipes report no size: read at most one byte past the cap.
+        let mut bytes = Vec::new();
+        file.take(cap + 1)
+            .read_to_end(&mut bytes)
+            .map_err(|e| err(format!("cannot read the scene file: {e}")))?;
+        if bytes.len() as u64 > cap {
+            return Err(err(format!(
+                "the scene file holds more than {cap} bytes, the limit for a scene file"
+            )));
+        }
+        let text = String::from_utf8(bytes).map_err(|e| err(format!("not UTF-8 text: {e}")))?;
         Self::from_toml_str(&text, &source)
     }
 

@@ -1,6 +1,7 @@
 //! The rules of the schema that a typed [`Scene`] must satisfy, checked on load and again
 //! after a scene is changed in code.
 
+use super::limits::MAX_OUTPUTS;
 use super::schema::*;
 use super::{Scene, SceneError, AXES};
 
@@ -199,16 +200,25 @@ impl Scene {
         }
         if let Some(every) = t.output_every {
             positive(every).map_err(|r| e("time.output_every", r))?;
-            if t.end / every > 1e6 {
+            // Each output time stops the integrator on it: too many make a run of countless
+            // tiny steps (see `limits`).
+            let count = (t.end / every).floor() + t.output_times.len() as f64;
+            if count > MAX_OUTPUTS {
                 return Err(e(
                     "time.output_every",
                     format!(
-                        "{} would give more than a million outputs up to end = {}",
+                        "{} would give {count:.0} output times up to end = {} (limit {MAX_OUTPUTS})",
                         num(every),
                         num(t.end)
                     ),
                 ));
             }
+        }
+        if t.output_times.len() as f64 > MAX_OUTPUTS {
+            return Err(e(
+                "time.output_times",
+                format!("{} output times (limit {MAX_OUTPUTS})", t.output_times.len()),
+            ));
         }
 
         if let Some(v) = &self.viscosity {
