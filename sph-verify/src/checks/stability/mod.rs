@@ -18,16 +18,21 @@
 //!    two-particle fragment. The operator is built (fallbacks counted) and a few solver steps
 //!    are taken; the outcome is either "continued" (with the solver's fallback count) or the
 //!    guard's error message (which names step, time, particle and cause).
-//! 4. **Bad inputs**: a deterministic generator of malformed scene texts (truncations, wrong
-//!    types, unknown fields, negative density/dx/end, an inline material with negative moduli
-//!    (Poisson ratio out of range), overlapping bodies) fed to `Scene::from_toml_str` under
-//!    `catch_unwind`. Every error must name a field or the file; no input may panic.
+//! 4. **Bad inputs** ([`bad_inputs`]): deterministic generators of malformed scene texts
+//!    (truncations, wrong types, unknown fields, negative density/dx/end, an inline material
+//!    with negative moduli, overlapping bodies) and of valid but hostile scenes (absurd
+//!    velocities, smoothing lengths, fixed time steps, moduli; every smoothing x correction;
+//!    1D to 3D), each parsed, built and run a few steps under `catch_unwind`, timed against a
+//!    wall-time bound. Every error must name a field, the file or a step; no input may panic
+//!    or exceed the bound.
 //!
-//! Pass: no bad input panicked, every returned error names a field or the file, and every
+//! Pass: no bad input panicked or hung, every returned error names a field, the file or a
+//! step, and every
 //! degenerate case either continued with fallbacks counted or stopped with an error naming
 //! step/time/particle. The stability map (Courant numbers, survival at extreme loads) is
 //! reported, not required: a variant that does not survive a case is a finding.
 
+pub mod bad_inputs;
 pub mod common;
 pub mod contact;
 pub mod hypervelocity;
@@ -36,12 +41,10 @@ pub mod shear;
 pub mod tension;
 
 use std::fmt::Write as _;
-use std::panic::{self, AssertUnwindSafe};
 use std::time::Instant;
 
 use sph_core::material::{self, Material};
 use sph_core::operator::{build_from_tensors, Correction, OperatorConfig};
-use sph_core::scene::Scene;
 use sph_core::solver::{Solver, SolverConfig, State};
 use sph_core::{Domain, Mat, Particles, SmoothingModel, Vect};
 
@@ -364,152 +367,6 @@ fn degenerate_one(case: &'static str, x: &[Vect<2>], c: Correction, steps: usize
     row
 }
 
-// ---------------------------------------------------------------------------------------------
-// Part 3: bad inputs
-// ---------------------------------------------------------------------------------------------
-
-/// A small valid scene (100 particles), the seed of the generator.
-const BASE: &str = r#"[scene]
-name = "stability-base"
-dimension = 2
-
-[discretisation]
-dx = 1e-6
-lattice = "square"
-h_over_dx = 1.3
-smoothing = "tensor"
-correction = "fpm"
-
-[time]
-end = 2e-9
-cfl = 0.3
-output_every = 1e-9
-
-[[materials]]
-name = "steel"
-preset = "paper-steel-elastic"
-
-[[bodies]]
-name = "block"
-material = "steel"
-velocity = [0.0, 0.0]
-shapes = [ { type = "box", min = [-5e-6, -5e-6], max = [5e-6, 5e-6] } ]
-"#;
-
-/// Inline material with a negative shear modulus: Poisson ratio above 0.5.
-const BAD_NU: &str = r#"
-[[materials]]
-name = "bad"
-rho0 = 7900.0
-eos = { type = "linear", bulk_modulus = 160e9 }
-strength = { type = "elastic", shear_modulus = -77e9 }
-"#;
-
-/// A second body over the first.
-const OVERLAP: &str = r#"
-[[bodies]]
-name = "ghost"
-material = "steel"
-shapes = [ { type = "box", min = [-2e-6, -2e-6], max = [2e-6, 2e-6] } ]
-"#;
-
-/// The malformed inputs: (kind, text).
-fn bad_inputs() -> Vec<(&'static str, String)> {
-    let mut out = Vec::new();
-    // Truncations at every ~20th byte (on char boundaries; the text is ASCII).
-    let mut k = 7;
-    while k < BASE.len() {
-        out.push(("truncation", BASE[..k].to_owned()));
-        k += 20;
-    }
-    // Wrong types / bad values for every `key = value` line, and unknown fields per table.
-    let lines: Vec<&str> = BASE.lines().collect();
-    let replacements = [
-        "\"oops\"",
-        "true",
-        "[1.0, 2.0]",
-        "-1.0",
-        "0",
-        "{ a = 1 }",
-        "",
-        "nan",
-    ];
-    for (li, line) in lines.iter().enumerate() {
-        if let Some(eq) = line.find(" = ") {
-            for r in replacements {
-                let mut l2 = lines.clone();
-                let new = format!("{} = {r}", &line[..eq]);
-                l2[li] = &new;
-                out.push(("wrong value", l2.join("\n")));
-            }
-        } else if line.starts_with('[') {
-            let mut l2: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
-            l2.insert(li + 1, "bogus_field = 1".to_owned());
-            out.push(("unknown field", l2.join("\n")));
-        }
-    }
-    // Negative density (inline material), dx, end.
-    out.push((
-        "negative density",
-        BASE.replace(
-            "preset = \"paper-steel-elastic\"",
-            "rho0 = -7900.0\neos = { type = \"linear\", bulk_modulus = 160e9 }\nstrength = { type = \"none\" }",
-        ),
-    ));
-    out.push(("negative dx", BASE.replace("dx = 1e-6", "dx = -1e-6")));
-    out.push(("negative end", BASE.replace("end = 2e-9", "end = -2e-9")));
-    let bad_nu = format!("{BASE}{BAD_NU}").replace("material = \"steel\"", "material = \"bad\"");
-    out.push(("nu out of range", bad_nu));
-    let bad_k = format!("{BASE}{BAD_NU}")
-        .replace("shear_modulus = -77e9", "shear_modulus = 77e9")
-        .replace("bulk_modulus = 160e9", "bulk_modulus = -160e9")
-        .replace("material = \"steel\"", "material = \"bad\"");
-    out.push(("nu out of range", bad_k));
-    out.push(("overlapping bodies", format!("{BASE}{OVERLAP}")));
-    out
-}
-
-#[derive(Default)]
-struct BadInputs {
-    tried: usize,
-    errors: usize,
-    accepted: usize,
-    panicked: usize,
-    unnamed: usize,
-    rows: Vec<(usize, &'static str, String)>,
-}
-
-fn run_bad_inputs() -> BadInputs {
-    let mut b = BadInputs::default();
-    let hook = panic::take_hook();
-    panic::set_hook(Box::new(|_| {}));
-    for (k, (kind, text)) in bad_inputs().into_iter().enumerate() {
-        b.tried += 1;
-        let source = format!("bad-input-{k}.toml");
-        let outcome = match panic::catch_unwind(AssertUnwindSafe(|| Scene::from_toml_str(&text, &source))) {
-            Err(_) => {
-                b.panicked += 1;
-                "PANICKED".to_owned()
-            }
-            Ok(Ok(_)) => {
-                b.accepted += 1;
-                "accepted".to_owned()
-            }
-            Ok(Err(e)) => {
-                b.errors += 1;
-                let msg = e.to_string();
-                if e.field.is_empty() && (e.file != source || !msg.contains(&source)) {
-                    b.unnamed += 1;
-                }
-                msg
-            }
-        };
-        b.rows.push((k, kind, outcome));
-    }
-    panic::set_hook(hook);
-    b
-}
-
 impl Check for Stability {
     fn name(&self) -> &'static str {
         "stability"
@@ -744,26 +601,46 @@ impl Check for Stability {
         }
         rep.table(t);
 
-        // Part 3.
-        let b = run_bad_inputs();
+        // Part 4.
+        let t_bad = Instant::now();
+        let b = bad_inputs::run_bad_inputs();
+        walls.push(("bad inputs", t_bad.elapsed().as_secs_f64()));
         rep.metric("bad_inputs_tried", b.tried as f64);
+        rep.metric("bad_inputs_tried_parse", b.tried_parse as f64);
+        rep.metric("bad_inputs_tried_build", b.tried_build as f64);
+        rep.metric("bad_inputs_tried_run", b.tried_run as f64);
         rep.metric("bad_inputs_errors", b.errors as f64);
         rep.metric("bad_inputs_accepted", b.accepted as f64);
         rep.metric("bad_inputs_panicked", b.panicked as f64);
+        rep.metric("bad_inputs_hung", b.hung as f64);
         rep.metric("bad_inputs_errors_unnamed", b.unnamed as f64);
         let _ = writeln!(
             md,
-            "\n## Bad inputs\n\n{} malformed scene texts: {} errors returned, {} accepted \
-             (e.g. truncations that happen to be valid), {} panics, {} errors naming neither \
-             a field nor the file. Full list in `bad_inputs.csv`.\n",
-            b.tried, b.errors, b.accepted, b.panicked, b.unnamed
+            "\n## Bad inputs\n\n{} inputs (malformed scene texts, and valid scenes with absurd \
+             values), each parsed, built and run for at most {} steps: decided at the parse {}, \
+             at the build {}, run {}. {} errors returned, {} accepted (ran their steps without \
+             an error), {} panics, {} over the {} s wall-time bound, {} errors naming neither \
+             a field, the file nor a step. Full list in `bad_inputs.csv`.\n",
+            b.tried,
+            bad_inputs::RUN_STEPS,
+            b.tried_parse,
+            b.tried_build,
+            b.tried_run,
+            b.errors,
+            b.accepted,
+            b.panicked,
+            b.hung,
+            bad_inputs::WALL_BOUND_S,
+            b.unnamed
         );
-        let mut t = Table::new("bad_inputs", &["index", "kind", "outcome"]);
-        for (k, kind, outcome) in &b.rows {
+        let mut t = Table::new("bad_inputs", &["index", "kind", "stage", "outcome", "wall_s"]);
+        for (k, kind, stage, outcome, wall) in &b.rows {
             t.push(vec![
                 (*k).into(),
                 (*kind).into(),
+                (*stage).into(),
                 outcome.replace('\n', " ").into(),
+                (*wall).into(),
             ]);
         }
         rep.table(t);
@@ -810,7 +687,7 @@ impl Check for Stability {
         top.push('\n');
         rep.md(top + &md);
 
-        let pass = b.panicked == 0 && b.unnamed == 0 && deg_ok;
+        let pass = b.panicked == 0 && b.hung == 0 && b.unnamed == 0 && deg_ok;
         let fpm_tensor = cfl_rows
             .iter()
             .find(|r| r.correction == Correction::Fpm && r.smoothing == SmoothingModel::Tensor)
@@ -818,11 +695,12 @@ impl Check for Stability {
         let metric = |k: &str| rep.metrics.get(k).copied().unwrap_or(-1.0);
         let survived_word = |x: f64| if x == 1.0 { "survived" } else { "FAILED" };
         let verdict = format!(
-            "{} bad inputs, {} panics; degenerate cases {}; max stable cfl fpm/tensor {} \
+            "{} bad inputs, {} panics, {} hung; degenerate cases {}; max stable cfl fpm/tensor {} \
                  (elastic-plastic {}); impact runs not surviving: {} of {} (6 km/s fpm/tensor: \
                  blocks {}, disk {}); rings fpm/tensor fragments {} ({} with hourglass control)",
             b.tried,
             b.panicked,
+            b.hung,
             if deg_ok { "all handled" } else { "NOT all handled" },
             fmt_num(fpm_tensor),
             fmt_num(metric("max_stable_cfl_fpm_tensor_plastic")),
