@@ -270,14 +270,14 @@ shapes = [ {{ type = "box", min = [0.0, 0.0], max = [40e-6, 40e-6] }} ]
         let mut s = parse(BASE).unwrap();
         s.output.vtk = true;
         s.check_limits().unwrap();
-        // 112 particles at dx = 1, 1.12e6 at dx = 0.01: frames of 1.232e9 bytes; 10 000
+        // 112 particles at dx = 1, 1.12e6 at dx = 0.01: frames of 1.23e9 bytes; 10 000
         // outputs and the frame at t = 0 make 1.2e13 bytes.
         s.discretisation.dx = 0.01;
         s.time.output_every = Some(1e-4);
         let e = s.check_limits_with((1e15, "test")).unwrap_err();
         assert_eq!(e.field, "output.vtk", "{e}");
         assert!(e.reason.contains("10001 VTK frames"), "{e}");
-        assert!(e.reason.contains("1.232e9 bytes"), "{e}");
+        assert!(e.reason.contains("1.23e9 bytes"), "{e}");
         s.output.vtk = false;
         s.check_limits_with((1e15, "test")).unwrap();
     }

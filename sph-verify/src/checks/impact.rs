@@ -25,8 +25,8 @@ use std::fmt::Write as _;
 use std::time::Instant;
 
 use crate::impact_metrics::{impact_metrics, ImpactGeometry, ImpactMetrics};
-use sph_core::diagnostics::SimulationError;
 use sph_core::diagnostics::EnergyNorm;
+use sph_core::diagnostics::SimulationError;
 use sph_core::geometry::Shape;
 use sph_core::material;
 use sph_core::operator::Correction;

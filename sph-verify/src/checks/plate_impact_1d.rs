@@ -35,8 +35,8 @@
 use std::fmt::Write as _;
 use std::time::Instant;
 
-use sph_core::material::{self, Eos, Material, Strength};
 use sph_core::diagnostics::EnergyNorm;
+use sph_core::material::{self, Eos, Material, Strength};
 use sph_core::operator::{Correction, OperatorConfig};
 use sph_core::solver::{EnergyUpdate, Solver, SolverConfig, State, Viscosity};
 use sph_core::{Domain, Particles, SmoothingModel, Vect};

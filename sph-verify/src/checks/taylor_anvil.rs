@@ -41,8 +41,8 @@
 use std::fmt::Write as _;
 use std::time::Instant;
 
-use sph_core::run::{build_solver, solver_config};
 use sph_core::diagnostics::EnergyNorm;
+use sph_core::run::{build_solver, solver_config};
 use sph_core::scene::{Scene, SmoothingKind};
 
 use crate::check::{Cell, Check, CheckContext, CheckError, CheckReport, Table, Tier};

@@ -45,8 +45,8 @@ use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::time::Instant;
 
-use sph_core::material::{self, Eos, Material, Strength};
 use sph_core::diagnostics::EnergyNorm;
+use sph_core::material::{self, Eos, Material, Strength};
 use sph_core::operator::{build_from_tensors, Correction, OperatorConfig};
 use sph_core::solver::{EnergyUpdate, Solver, SolverConfig, State};
 use sph_core::{Domain, Mat, Particles, SmoothingModel, Vect};

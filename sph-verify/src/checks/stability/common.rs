@@ -4,8 +4,8 @@
 
 use std::time::Instant;
 
-use sph_core::material::{Eos, Material, Strength};
 use sph_core::diagnostics::EnergyNorm;
+use sph_core::material::{Eos, Material, Strength};
 use sph_core::operator::{Correction, OperatorConfig};
 use sph_core::solver::{Solver, SolverConfig};
 use sph_core::{smoothing, Particles, SmoothingModel, Vect};

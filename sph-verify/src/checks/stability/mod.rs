@@ -43,8 +43,8 @@ pub mod tension;
 use std::fmt::Write as _;
 use std::time::Instant;
 
-use sph_core::material::{self, Material};
 use sph_core::diagnostics::EnergyNorm;
+use sph_core::material::{self, Material};
 use sph_core::operator::{build_from_tensors, Correction, OperatorConfig};
 use sph_core::solver::{Solver, SolverConfig, State};
 use sph_core::{Domain, Mat, Particles, SmoothingModel, Vect};
