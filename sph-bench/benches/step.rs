@@ -46,7 +46,7 @@ struct Case<const D: usize> {
 fn build<const D: usize>(case: &Case<D>, state: State<D>) -> Solver<D> {
     let mut s = Solver::new(state, case.materials.clone(), Domain::open(), case.config.clone())
         .unwrap_or_else(|e| panic!("{}: setup failed: {e}", case.name));
-    // As the verification runs do: no copy of the state before each step.
+    // As the verification runs do: no copies of the state for a failure report.
     s.discard_last_good();
     s
 }
