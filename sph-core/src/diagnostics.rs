@@ -113,6 +113,12 @@ pub enum FailureCause {
     /// The equation of state could not be evaluated.
     #[error("equation of state: {0}")]
     Eos(String),
+    /// A particle of an axisymmetric run reached or crossed the axis (`r <= 0`).
+    #[error("crossed the axis of symmetry (r = {0:.6e})")]
+    CrossedAxis(f64),
+    /// The state or configuration cannot be run (found when the solver is set up).
+    #[error("setup: {0}")]
+    Setup(String),
 }
 
 /// How an energy-budget error `|E - E_0|` (`E = kinetic + internal - boundary work`,

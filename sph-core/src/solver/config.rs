@@ -58,9 +58,24 @@ pub enum IsolatedParticles {
     Ballistic,
 }
 
+/// What the particle coordinates mean (METHOD.md §16).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Geometry {
+    /// Cartesian coordinates in `D` dimensions (1D uniaxial strain, 2D plane strain, 3D).
+    #[default]
+    Cartesian,
+    /// Axisymmetric (`D = 2` only): particles in the meridional half-plane, coordinates
+    /// `(r, z)` with `r > 0`; masses and volumes are per radian. The strain rate gains the hoop
+    /// component `v_r / r`, and the forces its adjoint (`solver::axisymmetric`).
+    Axisymmetric,
+}
+
 /// Choices made once per run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolverConfig {
+    /// Coordinates: Cartesian, or axisymmetric `(r, z)`.
+    pub geometry: Geometry,
     /// Smoothing model.
     pub smoothing: SmoothingModel,
     /// Gradient correction and its conditioning threshold.
@@ -100,6 +115,7 @@ pub struct SolverConfig {
 impl Default for SolverConfig {
     fn default() -> Self {
         Self {
+            geometry: Geometry::Cartesian,
             smoothing: SmoothingModel::Tensor,
             operator: OperatorConfig::default(),
             cfl: 0.3,

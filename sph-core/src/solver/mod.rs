@@ -20,11 +20,12 @@
 //! positions and densities, the Morton re-sort (the state's field registry and each package
 //! follow it), the guards and the diagnostics.
 
+pub mod axisymmetric;
 mod config;
 pub mod fields;
 pub mod packages;
 
-pub use config::{ContactMode, EnergyUpdate, IsolatedParticles, SolverConfig, Viscosity};
+pub use config::{ContactMode, EnergyUpdate, Geometry, IsolatedParticles, SolverConfig, Viscosity};
 
 use nalgebra::Matrix3;
 use rayon::prelude::*;
@@ -40,7 +41,7 @@ use crate::operator::CorrectedOperator;
 use crate::particles::Particles;
 use crate::smoothing::{self, SmoothingModel};
 use fields::{FieldId, FieldRegistry};
-use packages::{Ctx, Plan};
+use packages::{Ctx, Plan, Rate};
 
 /// The evolving state: particles, specific internal energy, and the per-particle fields the
 /// packages register (deviatoric stress, plastic state, prescribed velocities, ...).
@@ -162,6 +163,12 @@ pub struct Solver<const D: usize> {
     l_cur: Vec<Mat<D>>,
     l_half: Vec<Mat<D>>,
     l_tmp: Vec<Mat<D>>,
+    /// Hoop rates `v_r / r` beside `l_cur`, `l_half`, `l_tmp` (RZ only; empty otherwise).
+    h_cur: Vec<f64>,
+    h_half: Vec<f64>,
+    h_tmp: Vec<f64>,
+    /// `V_i sigma_tt,i` of the last force evaluation (RZ only).
+    sv_hoop: Vec<f64>,
     /// `v^{n+1/2}`, kept over the second half kick.
     v_half: Vec<Vect<D>>,
     had_neighbours: Vec<bool>,
@@ -206,6 +213,9 @@ impl<const D: usize> Solver<D> {
         config: SolverConfig,
     ) -> Result<Self, SimulationError> {
         let n = state.particles.len();
+        if config.geometry == Geometry::Axisymmetric {
+            axisymmetric_preconditions(&state, &domain)?;
+        }
         let perm = crate::sfc::morton_order(&state.particles.x);
         state.permute(&perm);
         let mut plan = Plan::from_config(&config, &materials, &state, &[]);
@@ -236,6 +246,10 @@ impl<const D: usize> Solver<D> {
             l_cur: vec![Mat::<D>::zeros(); n],
             l_half: vec![Mat::<D>::zeros(); n],
             l_tmp: vec![Mat::<D>::zeros(); n],
+            h_cur: Vec::new(),
+            h_half: Vec::new(),
+            h_tmp: Vec::new(),
+            sv_hoop: Vec::new(),
             v_half: Vec::new(),
             had_neighbours: vec![],
             prescribed,
@@ -256,8 +270,9 @@ impl<const D: usize> Solver<D> {
         let v = std::mem::take(&mut solver.state.particles.v);
         solver.op.velocity_gradient(&v, &mut solver.l_cur);
         solver.state.particles.v = v;
-        let l0 = solver.l_cur.clone();
-        solver.compute_forces(&l0)?;
+        solver.update_hoop_cur();
+        let (l0, h0) = (solver.l_cur.clone(), solver.h_cur.clone());
+        solver.compute_forces(&l0, &h0)?;
         Ok(solver)
     }
 
@@ -287,8 +302,8 @@ impl<const D: usize> Solver<D> {
             }
             self.full_nl = full;
         }
-        let l = self.l_cur.clone();
-        self.compute_forces(&l)?;
+        let (l, h) = (self.l_cur.clone(), self.h_cur.clone());
+        self.compute_forces(&l, &h)?;
         Ok(self)
     }
 
@@ -341,7 +356,8 @@ impl<const D: usize> Solver<D> {
             return false;
         };
         let ctx = ctx!(self);
-        self.plan.packages[k].advance(&mut self.state, &ctx, &self.l_cur, dt);
+        let rate = rate_of(&self.l_cur, &self.h_cur);
+        self.plan.packages[k].advance(&mut self.state, &ctx, &rate, dt);
         true
     }
 
@@ -411,12 +427,14 @@ impl<const D: usize> Solver<D> {
 
     /// Pressure (EOS and viscosity packages), `S = V sigma` with `sigma = -p_total I + s`,
     /// the variational forces `F = -L^T(S)` (eq. 16, [`variational_forces`]) and the
-    /// packages' extra forces, at the current state; `l` is the velocity gradient the
-    /// viscosity sees.
-    fn compute_forces(&mut self, l: &[Mat<D>]) -> Result<(), SimulationError> {
+    /// packages' extra forces, at the current state; `l` (and in RZ the hoop rates `h`) is
+    /// the strain rate the viscosity sees. In RZ the hoop stress adds its adjoint force
+    /// ([`axisymmetric::add_hoop_forces`]).
+    fn compute_forces(&mut self, l: &[Mat<D>], h: &[f64]) -> Result<(), SimulationError> {
         let ctx = ctx!(self);
+        let rate = rate_of(l, h);
         for pkg in &mut self.plan.packages {
-            if let Err((i, cause)) = pkg.pressure(&self.state, &ctx, l, &mut self.p_total) {
+            if let Err((i, cause)) = pkg.pressure(&self.state, &ctx, &rate, &mut self.p_total) {
                 return Err(fail(&self.state, i, cause));
             }
         }
@@ -433,6 +451,15 @@ impl<const D: usize> Solver<D> {
             *sv = sigma * vol;
         });
         variational_forces(&self.op, &self.sv, &mut self.force);
+        if self.config.geometry == Geometry::Axisymmetric {
+            // sigma_tt = -p_total + s_tt.
+            self.sv_hoop.resize(p.len(), 0.0);
+            self.sv_hoop.par_iter_mut().enumerate().for_each(|(i, svh)| {
+                let s_tt = dev.map_or(0.0, |s| s[i][(2, 2)]);
+                *svh = (s_tt - pt[i]) * p.m[i] / p.rho[i];
+            });
+            axisymmetric::add_hoop_forces(&p.x, &self.sv_hoop, &mut self.force);
+        }
         for pkg in &mut self.plan.packages {
             pkg.add_forces(&self.state, &ctx, &mut self.force);
         }
@@ -446,8 +473,9 @@ impl<const D: usize> Solver<D> {
         let v = std::mem::take(&mut self.state.particles.v);
         self.op.velocity_gradient(&v, &mut self.l_cur);
         self.state.particles.v = v;
-        let l = self.l_cur.clone();
-        self.compute_forces(&l)?;
+        self.update_hoop_cur();
+        let (l, h) = (self.l_cur.clone(), self.h_cur.clone());
+        self.compute_forces(&l, &h)?;
         Ok(&self.force)
     }
 
@@ -523,13 +551,31 @@ impl<const D: usize> Solver<D> {
         }
     }
 
-    /// Compatible energy update of one half kick: `u += (dt/2) S : (L_a + L_b)/2 / m`.
-    fn energy_half(&mut self, dt: f64, la: &[Mat<D>], lb: &[Mat<D>]) {
+    /// Compatible energy update of one half kick: `u += (dt/2) S : (L_a + L_b)/2 / m`, plus
+    /// in RZ the hoop share `(dt/2) V sigma_tt (h_a + h_b)/2 / m`.
+    fn energy_half(&mut self, dt: f64, la: &[Mat<D>], lb: &[Mat<D>], ha: &[f64], hb: &[f64]) {
         let sv = &self.sv;
         let m = &self.state.particles.m;
-        self.state.u.par_iter_mut().enumerate().for_each(|(i, u)| {
-            *u += 0.25 * dt * sv[i].dot(&(la[i] + lb[i])) / m[i];
-        });
+        if ha.is_empty() {
+            self.state.u.par_iter_mut().enumerate().for_each(|(i, u)| {
+                *u += 0.25 * dt * sv[i].dot(&(la[i] + lb[i])) / m[i];
+            });
+        } else {
+            let svh = &self.sv_hoop;
+            self.state.u.par_iter_mut().enumerate().for_each(|(i, u)| {
+                let w = 0.25 * dt * sv[i].dot(&(la[i] + lb[i]))
+                    + axisymmetric::hoop_half_kick_work(dt, svh[i], ha[i], hb[i]);
+                *u += w / m[i];
+            });
+        }
+    }
+
+    /// The hoop rates of the current velocities at the current positions (RZ only).
+    fn update_hoop_cur(&mut self) {
+        if self.config.geometry == Geometry::Axisymmetric {
+            let p = &self.state.particles;
+            axisymmetric::hoop_rates(&p.x, &p.v, &mut self.h_cur);
+        }
     }
 
     /// One step of kick-drift-kick with the time step of [`Solver::time_step`]. On failure
@@ -574,30 +620,41 @@ impl<const D: usize> Solver<D> {
         let mut l_half = std::mem::take(&mut self.l_half);
         self.op.velocity_gradient(&v, &mut l_half);
         self.state.particles.v = v;
+        let axi = self.config.geometry == Geometry::Axisymmetric;
+        let mut h_half = std::mem::take(&mut self.h_half);
+        if axi {
+            let p = &self.state.particles;
+            axisymmetric::hoop_rates(&p.x, &p.v, &mut h_half);
+        }
         if compatible {
             let l_cur = std::mem::take(&mut self.l_cur);
-            self.energy_half(dt, &l_cur, &l_half);
+            let h_cur = std::mem::take(&mut self.h_cur);
+            self.energy_half(dt, &l_cur, &l_half, &h_cur, &h_half);
             self.l_cur = l_cur;
+            self.h_cur = h_cur;
             self.kick_power(true);
             self.heat(dt, false);
         } else {
             self.kick_power(true);
             self.heat(dt, true);
-            // Explicit: u += dt S^n : L^{n+1/2} / m.
+            // Explicit: u += dt S^n : L^{n+1/2} / m (plus the hoop power in RZ).
             let sv = &self.sv;
+            let svh = &self.sv_hoop;
             let m = &self.state.particles.m;
-            let lh = &l_half;
+            let (lh, hh) = (&l_half, &h_half);
             self.state.u.par_iter_mut().enumerate().for_each(|(i, u)| {
-                *u += dt * sv[i].dot(&lh[i]) / m[i];
+                let hoop = if axi { svh[i] * hh[i] } else { 0.0 };
+                *u += dt * (sv[i].dot(&lh[i]) + hoop) / m[i];
             });
         }
 
-        // Drift and the packages' updates with L^{n+1/2}.
-        self.drift(dt, &l_half);
+        // Drift and the packages' updates with the rate of v^{n+1/2}.
+        self.drift(dt, &l_half, &h_half);
         {
             let ctx = ctx!(self);
+            let rate = rate_of(&l_half, &h_half);
             for pkg in &mut self.plan.packages {
-                pkg.advance(&mut self.state, &ctx, &l_half, dt);
+                pkg.advance(&mut self.state, &ctx, &rate, dt);
             }
         }
         self.state.step += 1;
@@ -606,9 +663,12 @@ impl<const D: usize> Solver<D> {
             let perm = crate::sfc::morton_order(&self.state.particles.x);
             self.resort(&perm);
             crate::sfc::apply_permutation(&mut l_half, &perm);
+            if axi {
+                crate::sfc::apply_permutation(&mut h_half, &perm);
+            }
         }
         self.rebuild_operator();
-        self.compute_forces(&l_half)?;
+        self.compute_forces(&l_half, &h_half)?;
 
         // Second half kick, with forces at x^{n+1}; L(v^{n+1/2}) and L(v^{n+1}) at x^{n+1}
         // in one pass over the pairs.
@@ -622,8 +682,16 @@ impl<const D: usize> Solver<D> {
         let mut l_cur = std::mem::take(&mut self.l_cur);
         self.op.velocity_gradient2(&self.v_half, &v, &mut la, &mut l_cur);
         self.state.particles.v = v;
+        let mut ha = std::mem::take(&mut self.h_tmp);
+        if axi {
+            let x = &self.state.particles.x;
+            axisymmetric::hoop_rates(x, &self.v_half, &mut ha);
+            axisymmetric::hoop_rates(x, &self.state.particles.v, &mut self.h_cur);
+        }
         if compatible {
-            self.energy_half(dt, &la, &l_cur);
+            let h_cur = std::mem::take(&mut self.h_cur);
+            self.energy_half(dt, &la, &l_cur, &ha, &h_cur);
+            self.h_cur = h_cur;
             self.kick_power(true);
             self.heat(dt, false);
         }
@@ -631,6 +699,8 @@ impl<const D: usize> Solver<D> {
         self.l_cur = l_cur;
         self.l_tmp = la;
         self.l_half = l_half;
+        self.h_tmp = ha;
+        self.h_half = h_half;
         self.dt_last = dt;
         self.check_state()?;
         if self.config.isolated == IsolatedParticles::Ballistic {
@@ -662,19 +732,20 @@ impl<const D: usize> Solver<D> {
         }
     }
 
-    /// Positions by `dt v^{n+1/2}`; density by `L^{n+1/2}`.
-    fn drift(&mut self, dt: f64, l: &[Mat<D>]) {
+    /// Positions by `dt v^{n+1/2}`; density by `L^{n+1/2}` (and in RZ the hoop rate `h`).
+    fn drift(&mut self, dt: f64, l: &[Mat<D>], h: &[f64]) {
         let domain = self.domain;
         let p = &mut self.state.particles;
         p.x.par_iter_mut().zip(&p.v).for_each(|(x, v)| {
             *x += v * dt;
             domain.wrap(x);
         });
-        // Continuity: rho' = rho exp(-tr(L) dt), exact for a constant L over the step.
+        // Continuity: rho' = rho exp(-div(v) dt), exact for a constant rate over the step.
+        let rate = rate_of(l, h);
         p.rho
             .par_iter_mut()
             .enumerate()
-            .for_each(|(i, r)| *r *= (-l[i].trace() * dt).exp());
+            .for_each(|(i, r)| *r *= (-rate.divergence(i) * dt).exp());
     }
 
     /// Guards (METHOD.md §12.1): non-finite values, non-positive density, lost neighbours.
@@ -682,11 +753,15 @@ impl<const D: usize> Solver<D> {
         let p = &self.state.particles;
         let st = &self.state;
         let s = st.deviatoric_stress();
+        let axi = self.config.geometry == Geometry::Axisymmetric;
         let bad = (0..p.len())
             .into_par_iter()
             .map(|i| {
                 if !p.x[i].iter().all(|v| v.is_finite()) {
                     return Some((i, FailureCause::NonFinite("position")));
+                }
+                if axi && p.x[i][0] <= 0.0 {
+                    return Some((i, FailureCause::CrossedAxis(p.x[i][0])));
                 }
                 if !p.v[i].iter().all(|v| v.is_finite()) {
                     return Some((i, FailureCause::NonFinite("velocity")));
@@ -842,6 +917,45 @@ impl<const D: usize> Solver<D> {
     pub fn stress(&self, i: usize) -> Mat<D> {
         self.sv[i] / self.state.particles.volume(i)
     }
+}
+
+/// The strain rate of in-plane gradients `l` and hoop rates `h` (empty: Cartesian).
+fn rate_of<'a, const D: usize>(l: &'a [Mat<D>], h: &'a [f64]) -> Rate<'a, D> {
+    Rate {
+        l,
+        hoop: (!h.is_empty()).then_some(h),
+    }
+}
+
+/// What the axisymmetric geometry needs of a state and domain: `D = 2`, every particle at
+/// `r > 0`, no periodic radial axis.
+fn axisymmetric_preconditions<const D: usize>(
+    state: &State<D>,
+    domain: &Domain<D>,
+) -> Result<(), SimulationError> {
+    let bad = |i: usize, what: &str| {
+        Err(fail(
+            state,
+            i,
+            FailureCause::Setup(format!("axisymmetric geometry: {what}")),
+        ))
+    };
+    if D != 2 {
+        return bad(usize::MAX, &format!("needs 2 coordinates (r, z), got {D}"));
+    }
+    if domain.periodic[0].is_some() {
+        return bad(usize::MAX, "the radial axis cannot be periodic");
+    }
+    if let Some(i) = state.particles.x.iter().position(|x| !(x[0] > 0.0)) {
+        return bad(
+            i,
+            &format!(
+                "particle at r = {:e}; every particle needs r > 0",
+                state.particles.x[i][0]
+            ),
+        );
+    }
+    Ok(())
 }
 
 /// The variational forces, eq. 16: `F = -L^T(S)` with `S_i = V_i sigma_i`, the exact adjoint

@@ -4,9 +4,9 @@
 
 use rayon::prelude::*;
 
-use super::{Ctx, Package, PackageFailure};
+use super::{Ctx, Package, PackageFailure, Rate};
 use crate::diagnostics::FailureCause;
-use crate::linalg::Mat;
+
 use crate::solver::State;
 
 /// Pressure from each particle's material EOS; always in the plan.
@@ -29,7 +29,7 @@ impl<const D: usize> Package<D> for Eos {
         &mut self,
         state: &State<D>,
         ctx: &Ctx<'_, D>,
-        _l: &[Mat<D>],
+        _rate: &Rate<'_, D>,
         p_total: &mut [f64],
     ) -> Result<(), PackageFailure> {
         let p = &state.particles;

@@ -53,6 +53,48 @@ pub struct Ctx<'a, const D: usize> {
     pub op: &'a CorrectedOperator<D>,
 }
 
+impl<const D: usize> Ctx<'_, D> {
+    /// True in the axisymmetric geometry (masses and volumes per radian).
+    pub fn axisymmetric(&self) -> bool {
+        self.config.geometry == super::Geometry::Axisymmetric
+    }
+}
+
+/// The strain rate a package sees: the in-plane velocity gradient `l` and, in the
+/// axisymmetric geometry, the hoop rate `v_r / r` (METHOD.md §16.2).
+#[derive(Clone, Copy)]
+pub struct Rate<'a, const D: usize> {
+    /// In-plane velocity gradient `L_i` per particle.
+    pub l: &'a [Mat<D>],
+    /// Hoop strain rate `v_r,i / r_i` per particle (`None`: Cartesian).
+    pub hoop: Option<&'a [f64]>,
+}
+
+impl<'a, const D: usize> Rate<'a, D> {
+    /// A Cartesian rate (no hoop component).
+    pub fn cartesian(l: &'a [Mat<D>]) -> Self {
+        Self { l, hoop: None }
+    }
+
+    /// The 3x3 velocity gradient of particle `i`: `L_i` embedded, with the hoop rate in the
+    /// `(2, 2)` entry in the axisymmetric geometry (zero out-of-plane rows otherwise).
+    #[inline]
+    pub fn full(&self, i: usize) -> Matrix3<f64> {
+        let mut m = crate::linalg::embed3(&self.l[i]);
+        if let Some(h) = self.hoop {
+            m[(2, 2)] = h[i];
+        }
+        m
+    }
+
+    /// The velocity divergence of particle `i`: `tr L_i`, plus `v_r / r` in the axisymmetric
+    /// geometry.
+    #[inline]
+    pub fn divergence(&self, i: usize) -> f64 {
+        self.l[i].trace() + self.hoop.map_or(0.0, |h| h[i])
+    }
+}
+
 /// A failure found by a package: the particle (`usize::MAX` for none) and the cause.
 pub type PackageFailure = (usize, FailureCause);
 
@@ -71,12 +113,12 @@ pub trait Package<const D: usize>: Send + Sync {
 
     /// Isotropic part of the stress: `p_total` holds the pressure-like scalar the stress
     /// `sigma = -p_total I + s` is built from; the EOS sets it, viscosity adds to it.
-    /// `l` is the velocity gradient the viscosity sees.
+    /// `rate` is the strain rate the viscosity sees.
     fn pressure(
         &mut self,
         _state: &State<D>,
         _ctx: &Ctx<'_, D>,
-        _l: &[Mat<D>],
+        _rate: &Rate<'_, D>,
         _p_total: &mut [f64],
     ) -> Result<(), PackageFailure> {
         Ok(())
@@ -108,9 +150,9 @@ pub trait Package<const D: usize>: Send + Sync {
     /// compatible `m du = (dt/2) (P(v) + P(v'))/2`, explicit `m du = dt P(v')`.
     fn heat(&self, _dt: f64, _explicit: bool, _m: &[f64], _u: &mut [f64]) {}
 
-    /// Advance the package's own state in the drift with `l = L(v^{n+1/2})` over `dt`
-    /// (densities are already at `n+1`).
-    fn advance(&mut self, _state: &mut State<D>, _ctx: &Ctx<'_, D>, _l: &[Mat<D>], _dt: f64) {}
+    /// Advance the package's own state in the drift with the strain rate of `v^{n+1/2}` over
+    /// `dt` (densities are already at `n+1`).
+    fn advance(&mut self, _state: &mut State<D>, _ctx: &Ctx<'_, D>, _rate: &Rate<'_, D>, _dt: f64) {}
 
     /// Apply a re-sort (`new[k] = old[perm[k]]`, `inv[perm[k]] = k`) to data the package
     /// holds outside the field registry.

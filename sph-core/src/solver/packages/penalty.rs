@@ -47,10 +47,16 @@ impl<const D: usize> Penalties<D> {
     }
 }
 
-/// Particle spacing `l = V^(1/D)`, `V = m / rho`.
-fn spacing_of<const D: usize>(state: &State<D>, i: usize) -> f64 {
+/// Particle spacing `l = V^(1/D)`, `V = m / rho`; in RZ `l = (V / r)^(1/2)`, from the
+/// meridional area of the per-radian volume.
+fn spacing_of<const D: usize>(state: &State<D>, i: usize, axisymmetric: bool) -> f64 {
     let p = &state.particles;
-    (p.m[i] / p.rho[i]).powf(1.0 / D as f64)
+    let v = p.m[i] / p.rho[i];
+    if axisymmetric {
+        (v / p.x[i][0]).sqrt()
+    } else {
+        v.powf(1.0 / D as f64)
+    }
 }
 
 impl<const D: usize> Package<D> for Penalties<D> {
@@ -72,7 +78,8 @@ impl<const D: usize> Package<D> for Penalties<D> {
     fn neighbours_updated(&mut self, state: &State<D>, ctx: &Ctx<'_, D>, full: Option<&NeighbourList>) {
         if let (true, Some(full)) = (self.contact, full) {
             let p = &state.particles;
-            let spacing: Vec<f64> = ctx.vol.iter().map(|v| v.powf(1.0 / D as f64)).collect();
+            let axi = ctx.axisymmetric();
+            let spacing: Vec<f64> = (0..p.len()).map(|i| spacing_of(state, i, axi)).collect();
             contact::contact_pairs(full, &p.x, &p.body, &spacing, ctx.domain, &mut self.pairs);
         }
     }
@@ -83,16 +90,23 @@ impl<const D: usize> Package<D> for Penalties<D> {
         let n = p.len();
         self.spacing.resize(n, 0.0);
         self.stiffness.resize(n, 0.0);
+        let axi = ctx.axisymmetric();
         // Spacing of every particle (walls test it); stiffness, which needs the sound
         // speed, only where a pair or a wall acts.
         self.spacing
             .par_iter_mut()
             .enumerate()
-            .for_each(|(i, l)| *l = spacing_of(state, i));
+            .for_each(|(i, l)| *l = spacing_of(state, i, axi));
         let kappa = self.kappa;
+        // In RZ the force is per radian: the plane stiffness times r.
         let stiffness_of = |i: usize, l: f64| {
             let c = ctx.materials[p.material[i] as usize].longitudinal_sound_speed(p.rho[i], state.u[i]);
-            contact::stiffness::<D>(kappa, p.rho[i], c, l)
+            let k = contact::stiffness::<D>(kappa, p.rho[i], c, l);
+            if axi {
+                k * p.x[i][0]
+            } else {
+                k
+            }
         };
         for &(i, j) in &self.pairs {
             for k in [i as usize, j as usize] {

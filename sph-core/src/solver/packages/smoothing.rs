@@ -4,9 +4,9 @@
 
 use rayon::prelude::*;
 
-use super::{Ctx, Package};
+use super::{Ctx, Package, Rate};
 use crate::diagnostics::Diagnostics;
-use crate::linalg::Mat;
+
 use crate::smoothing::SmoothingModel;
 use crate::solver::State;
 
@@ -41,15 +41,21 @@ impl<const D: usize> Package<D> for SmoothingEvolution {
         }
     }
 
-    fn advance(&mut self, state: &mut State<D>, _ctx: &Ctx<'_, D>, l: &[Mat<D>], dt: f64) {
+    /// In RZ the tensor follows the in-plane `L` only, and the density-scaled length the
+    /// meridional area `m / (rho r)` (the per-radian volume over `r`).
+    fn advance(&mut self, state: &mut State<D>, ctx: &Ctx<'_, D>, rate: &Rate<'_, D>, dt: f64) {
         let model = self.model;
+        let l = rate.l;
+        let axi = ctx.axisymmetric();
         let p = &mut state.particles;
-        let m = &p.m;
-        let rho = &p.rho;
+        let (m, rho, x) = (&p.m, &p.rho, &p.x);
         let limited: u64 =
             p.g.par_iter_mut()
                 .enumerate()
-                .map(|(i, g)| model.update(g, &l[i], dt, m[i], rho[i]) as u64)
+                .map(|(i, g)| {
+                    let mass = if axi { m[i] / x[i][0] } else { m[i] };
+                    model.update(g, &l[i], dt, mass, rho[i]) as u64
+                })
                 .sum();
         self.limited_total += limited;
     }

@@ -9,8 +9,7 @@
 use nalgebra::Matrix3;
 use rayon::prelude::*;
 
-use super::{Ctx, Package};
-use crate::linalg::{self, Mat};
+use super::{Ctx, Package, Rate};
 use crate::material::{elastic_deviatoric_update, Material, PlasticState, Strength};
 use crate::solver::fields::FieldId;
 use crate::solver::State;
@@ -117,8 +116,9 @@ impl<const D: usize> Package<D> for StrengthModel {
     }
 
     /// `s <- s + dt [2G dev(D) + W s - s W]` and, for plastic materials, the return mapping
-    /// (`Strength::update_deviatoric`), with `L^{n+1/2}` and `rho^{n+1}`.
-    fn advance(&mut self, state: &mut State<D>, ctx: &Ctx<'_, D>, l: &[Mat<D>], dt: f64) {
+    /// (`Strength::update_deviatoric`), with the 3x3 rate of `v^{n+1/2}` (hoop rate included
+    /// in RZ) and `rho^{n+1}`.
+    fn advance(&mut self, state: &mut State<D>, ctx: &Ctx<'_, D>, rate: &Rate<'_, D>, dt: f64) {
         let Some(sid) = self.s else { return };
         let rho = &state.particles.rho;
         let (s, plastic): (&mut Vec<Matrix3<f64>>, Option<&mut Vec<PlasticState>>) = match self.plastic {
@@ -142,7 +142,7 @@ impl<const D: usize> Package<D> for StrengthModel {
                 }),
                 Strength::Elastic { shear_modulus } => group.par_iter().for_each(|&i| {
                     let i = i as usize;
-                    let l3 = linalg::embed3(&l[i]);
+                    let l3 = rate.full(i);
                     // SAFETY: as above.
                     elastic_deviatoric_update(unsafe { sp.at(i) }, &l3, dt, shear_modulus);
                 }),
@@ -150,7 +150,7 @@ impl<const D: usize> Package<D> for StrengthModel {
                     let pp = pp.expect("a plastic material registers the plastic state");
                     group.par_iter().for_each(|&i| {
                         let i = i as usize;
-                        let l3 = linalg::embed3(&l[i]);
+                        let l3 = rate.full(i);
                         // SAFETY: as above, for both fields.
                         let (si, pi) = unsafe { (sp.at(i), pp.at(i)) };
                         strength.update_deviatoric(si, pi, &l3, dt, rho[i]);

@@ -5,8 +5,8 @@
 
 use rayon::prelude::*;
 
-use super::{Ctx, Package, PackageFailure};
-use crate::linalg::Mat;
+use super::{Ctx, Package, PackageFailure, Rate};
+
 use crate::solver::{State, Viscosity};
 
 /// The viscous pressure package.
@@ -42,7 +42,7 @@ impl<const D: usize> Package<D> for BulkViscosity {
         &mut self,
         state: &State<D>,
         ctx: &Ctx<'_, D>,
-        l: &[Mat<D>],
+        rate: &Rate<'_, D>,
         p_total: &mut [f64],
     ) -> Result<(), PackageFailure> {
         let p = &state.particles;
@@ -53,7 +53,7 @@ impl<const D: usize> Package<D> for BulkViscosity {
             .zip(p_total.par_iter_mut())
             .enumerate()
             .for_each(|(i, (q, pt))| {
-                let div = l[i].trace();
+                let div = rate.divergence(i);
                 *q = if div < 0.0 {
                     let rho = p.rho[i];
                     let c = ctx.materials[p.material[i] as usize].longitudinal_sound_speed(rho, state.u[i]);

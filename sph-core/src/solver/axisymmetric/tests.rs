@@ -1,0 +1,265 @@
+//! RZ tests: the adjoint identity with the hoop term, whole-run energy to round-off, the
+//! guards of the half-plane, and the breathing mode of an elastic cylinder against its exact
+//! frequency.
+
+use crate::domain::Domain;
+use crate::linalg::Vect;
+use crate::material::{self, Material};
+use crate::particles::Particles;
+use crate::smoothing::SmoothingModel;
+use crate::solver::{Geometry, Solver, SolverConfig, State, Viscosity};
+
+fn rz_config(smoothing: SmoothingModel) -> SolverConfig {
+    SolverConfig {
+        geometry: Geometry::Axisymmetric,
+        smoothing,
+        ..Default::default()
+    }
+}
+
+/// A solid cylinder `r in [0, nr dx]`, `z in [0, nz dx]` on the square lattice (per-radian
+/// masses `rho r dx^2`), with the velocity `v(r, z)`.
+fn cylinder(
+    nr: usize,
+    nz: usize,
+    dx: f64,
+    mat: &Material,
+    rho: impl Fn(f64, f64) -> f64,
+    v: impl Fn(f64, f64) -> Vect<2>,
+) -> Particles<2> {
+    let mut p = Particles::<2>::new();
+    for j in 0..nz {
+        for i in 0..nr {
+            let (r, z) = ((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
+            let m = mat.rho0 * r * dx * dx;
+            p.push(Vect::<2>::new(r, z), v(r, z), m, rho(r, z), 1.3 * dx, 0, 0);
+        }
+    }
+    p
+}
+
+fn solver(p: Particles<2>, mat: Material, domain: Domain<2>, cfg: SolverConfig) -> Solver<2> {
+    let n = p.len();
+    Solver::new(State::new(p, vec![None; n]), vec![mat], domain, cfg).unwrap()
+}
+
+/// `sum_n v_n . F_n = -sum_i V_i (sigma_i : L_i(v) + sigma_tt,i v_r,i / r_i)` for any `v`:
+/// the hoop force is the exact adjoint of the hoop rate (METHOD.md §16.3).
+#[test]
+fn rz_hoop_force_is_the_adjoint_of_the_hoop_rate() {
+    let mat = material::paper_steel_elastic();
+    let dx = 1e-3;
+    let rho0 = mat.rho0;
+    let p = cylinder(
+        8,
+        10,
+        dx,
+        &mat,
+        |r, z| rho0 * (1.0 + 0.01 * (300.0 * r).sin() + 0.02 * (200.0 * z).cos()),
+        |r, z| {
+            Vect::<2>::new(
+                40.0 * r / 8e-3 + 5.0 * (700.0 * z).sin(),
+                -20.0 + 30.0 * (400.0 * r).cos(),
+            )
+        },
+    );
+    for smoothing in [SmoothingModel::ConstantScalar, SmoothingModel::Tensor] {
+        let mut s = solver(p.clone(), mat.clone(), Domain::open(), rz_config(smoothing));
+        let f = s.evaluate_forces().unwrap().to_vec();
+        let l = s.velocity_gradient();
+        let sv = s.stress_volume();
+        let pr = s.pressure();
+        let st = &s.state.particles;
+        let (mut lhs, mut rhs, mut scale) = (0.0, 0.0, 0.0);
+        for i in 0..st.len() {
+            lhs += st.v[i].dot(&f[i]);
+            let vol = st.m[i] / st.rho[i];
+            let hoop = -vol * pr[i] * st.v[i][0] / st.x[i][0];
+            let plane = sv[i].dot(&l[i]);
+            rhs -= plane + hoop;
+            scale += plane.abs() + hoop.abs();
+        }
+        let err = (lhs - rhs).abs() / scale;
+        eprintln!("{smoothing:?}: sum v.F = {lhs:.6e}, -P = {rhs:.6e}, rel {err:.2e}");
+        assert!(err < 1e-13, "adjoint identity broken: {err:e}");
+        // The hoop term is not negligible here (the identity would fail without it).
+        let hoop_share: f64 = (0..st.len())
+            .map(|i| (st.m[i] / st.rho[i] * pr[i] * st.v[i][0] / st.x[i][0]).abs())
+            .sum();
+        assert!(hoop_share > 0.1 * scale, "{hoop_share} vs {scale}");
+    }
+}
+
+/// A plastic cylinder hitting a rigid wall end-on (a small Taylor bar in RZ): kinetic plus
+/// internal energy minus boundary work is conserved to round-off over the run, momentum
+/// along z changes only by the wall's impulse, and the bar really deforms plastically.
+#[test]
+fn rz_taylor_bar_conserves_energy_to_round_off() {
+    let mat = material::copper_taylor();
+    let dx = 0.4e-3;
+    for smoothing in [SmoothingModel::ConstantScalar, SmoothingModel::Tensor] {
+        let p = cylinder(
+            8,
+            30,
+            dx,
+            &mat,
+            |_, _| mat.rho0,
+            |_, _| Vect::<2>::new(0.0, -227.0),
+        );
+        let cfg = SolverConfig {
+            viscosity: Some(Viscosity {
+                linear: 0.5,
+                quadratic: 1.0,
+            }),
+            ..rz_config(smoothing)
+        };
+        let wall = crate::contact::Wall {
+            point: Vect::<2>::zeros(),
+            normal: Vect::<2>::new(0.0, 1.0),
+        };
+        let mut s = solver(p, mat.clone(), Domain::open(), cfg)
+            .with_walls(vec![wall])
+            .unwrap();
+        let d0 = s.diagnostics();
+        let mut worst: f64 = 0.0;
+        for _ in 0..300 {
+            s.step().unwrap();
+            let d = s.diagnostics();
+            worst = worst.max((d.total - d0.total).abs() / d0.kinetic);
+        }
+        let d = s.diagnostics();
+        eprintln!(
+            "{smoothing:?}: t = {:.3e}, energy error {worst:.2e}, K/K0 = {:.3}, eps_p max {:.3}",
+            d.t,
+            d.kinetic / d0.kinetic,
+            d.eps_p_max
+        );
+        assert!(worst < 1e-12, "energy error {worst:e}");
+        assert!(d.eps_p_max > 0.1 && d.kinetic < 0.9 * d0.kinetic);
+        // Radial spreading at the wall, no particle at r <= 0.
+        let r_max = s.state.particles.x.iter().map(|x| x[0]).fold(0.0, f64::max);
+        assert!(r_max > 8.0 * dx, "no mushroom: r_max = {r_max}");
+    }
+}
+
+#[test]
+fn rz_rejects_a_particle_on_the_axis_and_a_periodic_radius() {
+    let mat = material::paper_steel_elastic();
+    let mut p = cylinder(4, 6, 1e-3, &mat, |_, _| mat.rho0, |_, _| Vect::<2>::zeros());
+    let n = p.len();
+    p.x[3][0] = 0.0;
+    let e = Solver::new(
+        State::new(p, vec![None; n]),
+        vec![mat.clone()],
+        Domain::open(),
+        rz_config(SmoothingModel::ConstantScalar),
+    )
+    .err()
+    .expect("a particle at r = 0 must be rejected");
+    assert!(e.to_string().contains("r > 0"), "{e}");
+    let p = cylinder(4, 6, 1e-3, &mat, |_, _| mat.rho0, |_, _| Vect::<2>::zeros());
+    let mut d = Domain::<2>::open();
+    d.periodic[0] = Some((0.0, 4e-3));
+    let e = Solver::new(
+        State::new(p, vec![None; n]),
+        vec![mat],
+        d,
+        rz_config(SmoothingModel::ConstantScalar),
+    )
+    .err()
+    .expect("a periodic radius must be rejected");
+    assert!(e.to_string().contains("periodic"), "{e}");
+}
+
+/// Bessel functions `J0`, `J1` by their power series (enough terms for `x < 10`).
+fn bessel_j(order: u32, x: f64) -> f64 {
+    let mut term = (0.5 * x).powi(order as i32) / (1..=order).map(f64::from).product::<f64>();
+    let mut sum = term;
+    for k in 1..60 {
+        let k = k as f64;
+        term *= -(0.25 * x * x) / (k * (k + order as f64));
+        sum += term;
+    }
+    sum
+}
+
+/// The lowest root `x = k a` of the breathing mode of a solid elastic cylinder in plane strain,
+/// `x J0(x) = (2 mu / (lambda + 2 mu)) J1(x)` (traction-free surface, displacement
+/// `u_r = J1(k r)`), by bisection on `(1.5, 3.5)`.
+fn breathing_root(lambda: f64, mu: f64) -> f64 {
+    let f = |x: f64| x * bessel_j(0, x) - 2.0 * mu / (lambda + 2.0 * mu) * bessel_j(1, x);
+    let (mut a, mut b) = (1.5, 3.5);
+    assert!(f(a) * f(b) < 0.0);
+    for _ in 0..100 {
+        let c = 0.5 * (a + b);
+        if f(a) * f(c) <= 0.0 {
+            b = c;
+        } else {
+            a = c;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// Relative error of the breathing-mode period of an infinite elastic cylinder (periodic in
+/// z) of radius `nr dx`, excited with its exact mode shape at a small amplitude.
+fn breathing_period_error(nr: usize) -> f64 {
+    let mat = material::paper_steel_elastic();
+    let (k_bulk, mu) = match (mat.eos, mat.strength) {
+        (material::Eos::Linear { bulk_modulus }, material::Strength::Elastic { shear_modulus }) => {
+            (bulk_modulus, shear_modulus)
+        }
+        _ => unreachable!("paper steel elastic is linear-elastic"),
+    };
+    let lambda = k_bulk - 2.0 * mu / 3.0;
+    let c_l = ((lambda + 2.0 * mu) / mat.rho0).sqrt();
+    let a = 5e-3;
+    let dx = a / nr as f64;
+    let x = breathing_root(lambda, mu);
+    let k = x / a;
+    let omega = k * c_l;
+    let period = 2.0 * std::f64::consts::PI / omega;
+    // v_r = V0 J1(k r) cos(omega t): a tiny strain amplitude V0 / c_L = 1e-5.
+    let v0 = 1e-5 * c_l;
+    let nz = 12;
+    let p = cylinder(
+        nr,
+        nz,
+        dx,
+        &mat,
+        |_, _| mat.rho0,
+        |r, _| Vect::<2>::new(v0 * bessel_j(1, k * r) / bessel_j(1, x), 0.0),
+    );
+    let mut d = Domain::<2>::open();
+    d.periodic[1] = Some((0.0, nz as f64 * dx));
+    let mut s = solver(p, mat, d, rz_config(SmoothingModel::ConstantScalar));
+    // The radial momentum (per radian) follows cos(omega t): its sign changes at T/4 and 3T/4.
+    let radial = |s: &Solver<2>| -> f64 {
+        let p = &s.state.particles;
+        (0..p.len()).map(|i| p.m[i] * p.v[i][0]).sum()
+    };
+    let mut crossings = Vec::new();
+    let (mut t_prev, mut m_prev) = (0.0, radial(&s));
+    while s.state.t < 1.2 * period {
+        s.step().unwrap();
+        let m = radial(&s);
+        if m_prev * m < 0.0 {
+            crossings.push(t_prev + (s.state.t - t_prev) * m_prev / (m_prev - m));
+        }
+        (t_prev, m_prev) = (s.state.t, m);
+    }
+    assert!(crossings.len() >= 2, "{crossings:?}");
+    let measured = 2.0 * (crossings[1] - crossings[0]);
+    (measured - period).abs() / period
+}
+
+/// The breathing mode of an elastic cylinder (radial oscillation, the hoop stress half of the
+/// restoring force) has the exact period within 1 % at a / dx = 16 and converges.
+#[test]
+fn rz_cylinder_breathing_mode_has_the_exact_period() {
+    let e8 = breathing_period_error(8);
+    let e16 = breathing_period_error(16);
+    eprintln!("breathing period error: a/dx = 8 {e8:.3e}, 16 {e16:.3e}");
+    assert!(e16 < 1e-2, "{e16}");
+    assert!(e16 < e8, "no convergence: {e8} -> {e16}");
+}
