@@ -946,7 +946,12 @@ fn axisymmetric_preconditions<const D: usize>(
     if domain.periodic[0].is_some() {
         return bad(usize::MAX, "the radial axis cannot be periodic");
     }
-    if let Some(i) = state.particles.x.iter().position(|x| !(x[0] > 0.0)) {
+    if let Some(i) = state
+        .particles
+        .x
+        .iter()
+        .position(|x| x[0].is_nan() || x[0] <= 0.0)
+    {
         return bad(
             i,
             &format!(
