@@ -448,6 +448,31 @@ pub fn fill(lattice: Lattice, dim: usize, dx: f64, shapes: &[Shape]) -> Result<V
     Ok(lattice.points(dim, dx, &lo, &hi, |p| shapes.iter().any(|s| s.contains(p, tol))))
 }
 
+/// [`fill`] in the meridional half-plane of an axisymmetric scene (`dim = 2`, axis 0 is
+/// `r`): the bounding box is clipped at `r = 0`, so a body reaching the axis is anchored on it
+/// (square lattice: the first column at `r = dx/2`), and only points at `r > 0` are kept. A
+/// disk centred on the axis becomes a sphere, a box from `r = 0` a solid cylinder.
+pub fn fill_half_plane(lattice: Lattice, dx: f64, shapes: &[Shape]) -> Result<Vec<[f64; 3]>, String> {
+    let Some((mut lo, hi)) = union_bounding_box(shapes, 2) else {
+        return Ok(Vec::new());
+    };
+    if hi[0] <= 0.0 {
+        return Ok(Vec::new());
+    }
+    lo[0] = lo[0].max(0.0);
+    let count = lattice.points_to_cover(2, dx, &lo, &hi);
+    if count.is_nan() || count > MAX_LATTICE_POINTS {
+        return Err(format!(
+            "the bounding box would need {count:.3e} lattice points of spacing dx = {dx:e} \
+             (limit {MAX_LATTICE_POINTS:e}): dx is far too small for the geometry"
+        ));
+    }
+    let tol = BOUNDARY_TOLERANCE * dx;
+    Ok(lattice.points(2, dx, &lo, &hi, |p| {
+        p[0] > tol && shapes.iter().any(|s| s.contains(p, tol))
+    }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -9,6 +9,7 @@ use crate::solver::{Solver, SolverConfig, State};
 /// The solver configuration a scene declares.
 pub fn solver_config(scene: &Scene) -> SolverConfig {
     SolverConfig {
+        geometry: scene.geometry,
         smoothing: scene.smoothing_model(),
         operator: scene.operator_config(),
         cfl: scene.time.cfl,

@@ -12,6 +12,7 @@ use crate::geometry::{self, BOUNDARY_TOLERANCE, MAX_LATTICE_POINTS};
 use crate::linalg::Vect;
 use crate::material::Material;
 use crate::particles::Particles;
+use crate::solver::Geometry;
 
 /// The particles a scene describes, ready for the solver.
 #[derive(Clone, Debug)]
@@ -90,6 +91,7 @@ impl Scene {
             "{:?}",
             (
                 self.dimension,
+                self.geometry,
                 self.discretisation.dx,
                 self.discretisation.lattice,
                 &self.domain,
@@ -122,8 +124,13 @@ impl Scene {
         let mut first = Vec::with_capacity(self.bodies.len() + 1);
         for (i, b) in self.bodies.iter().enumerate() {
             first.push(x.len());
-            let pts = geometry::fill(lattice, dim, dx, &b.shapes)
-                .map_err(|r| self.err(format!("bodies[{i}].shapes"), format!("body `{}`: {r}", b.name)))?;
+            let pts = if self.geometry == Geometry::Axisymmetric {
+                geometry::fill_half_plane(lattice, dx, &b.shapes)
+            } else {
+                geometry::fill(lattice, dim, dx, &b.shapes)
+            };
+            let pts =
+                pts.map_err(|r| self.err(format!("bodies[{i}].shapes"), format!("body `{}`: {r}", b.name)))?;
             if pts.is_empty() {
                 let (lo, hi) = geometry::union_bounding_box(&b.shapes, dim).unwrap_or_default();
                 return Err(self.err(
@@ -369,7 +376,8 @@ impl Scene {
     }
 
     /// Validate and fill the bodies: particles in body order, each body in lattice order
-    /// (see [`crate::geometry`] for the anchoring); mass `rho0 * volume per lattice point`,
+    /// (see [`crate::geometry`] for the anchoring); mass `rho0 * volume per lattice point`
+    /// (in RZ per radian, `rho0 r` times the cell area),
     /// density `rho0`, `G = I / (h_over_dx * dx)`, body id = index in `bodies`, material id =
     /// index in `materials`, velocity = the body's `velocity` plus its `velocity_field`;
     /// prescribed velocities from the groups. Errors if `D` is not the scene's dimension.
@@ -386,6 +394,8 @@ impl Scene {
             None => Arc::new(self.fill()?),
         };
         let vol = self.volume_per_particle();
+        // In RZ the lattice cell is an area and the mass is per radian: rho0 r A.
+        let rz = self.geometry == Geometry::Axisymmetric;
         let h = self.h();
         let mut particles = Particles::<D>::new();
         for (i, p) in filled.x.iter().enumerate() {
@@ -398,7 +408,7 @@ impl Scene {
             particles.push(
                 Vect::<D>::from_fn(|k, _| p[k]),
                 Vect::<D>::from_fn(|k, _| v[k]),
-                mat.rho0 * vol,
+                mat.rho0 * vol * if rz { p[0] } else { 1.0 },
                 mat.rho0,
                 h,
                 filled.body[i],

@@ -359,6 +359,7 @@ impl Ctx<'_> {
         Ok(Scene {
             name: raw.scene.name,
             dimension,
+            geometry: raw.scene.geometry.unwrap_or_default(),
             description: raw.scene.description,
             domain: SceneDomain { periodic },
             discretisation,

@@ -41,6 +41,7 @@ use toml::Spanned;
 use crate::geometry::Shape;
 use crate::operator::OperatorConfig;
 use crate::smoothing::SmoothingModel;
+use crate::solver::Geometry;
 pub use crate::solver::{ContactMode, EnergyUpdate, Viscosity};
 
 use build::FillCache;
@@ -84,8 +85,15 @@ pub struct Scene {
     /// `[scene] name`: used for output folder names (ASCII letters, digits, `-`, `_`, `.`;
     /// not starting with `.`).
     pub name: String,
-    /// `[scene] dimension`: 1 (uniaxial strain), 2 (plane strain) or 3.
+    /// `[scene] dimension`: 1 (uniaxial strain), 2 (plane strain, or axisymmetric with
+    /// `geometry = "rz"`) or 3.
     pub dimension: usize,
+    /// `[scene] geometry` (optional, default `"cartesian"`): `"rz"` (or `"axisymmetric"`, with
+    /// `dimension = 2`) puts the particles in the meridional half-plane: coordinates `(r, z)`
+    /// (axis 0 is `r >= 0`, axis 1 is `z`), a box is a cylinder or a tube, a disk centred on
+    /// the axis a sphere; the parts of shapes at `r < 0` are ignored, and particle masses are
+    /// per radian, `rho0 r A` (METHOD.md §16).
+    pub geometry: Geometry,
     /// `[scene] description` (optional).
     pub description: Option<String>,
     /// `[domain]`: open, or periodic along some axes.

@@ -8,7 +8,7 @@ use crate::material::{Eos, Strength};
 use crate::operator::Correction;
 use crate::output::VtkFormat;
 use crate::smoothing::AnisotropyLimiter;
-use crate::solver::{ContactMode, EnergyUpdate, IsolatedParticles, Viscosity};
+use crate::solver::{ContactMode, EnergyUpdate, Geometry, IsolatedParticles, Viscosity};
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -36,6 +36,7 @@ pub(super) struct RawFile {
 pub(super) struct RawHeader {
     pub(super) name: String,
     pub(super) dimension: i64,
+    pub(super) geometry: Option<Geometry>,
     pub(super) description: Option<String>,
 }
 

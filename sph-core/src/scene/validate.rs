@@ -4,6 +4,8 @@
 use super::limits::MAX_OUTPUTS;
 use super::schema::*;
 use super::{Scene, SceneError, AXES};
+use crate::operator::Correction;
+use crate::solver::Geometry;
 
 fn positive(v: f64) -> Result<(), String> {
     if v.is_finite() && v > 0.0 {
@@ -179,6 +181,29 @@ impl Scene {
                         num(hi - lo),
                         num(min_len)
                     ),
+                ));
+            }
+        }
+
+        if self.geometry == Geometry::Axisymmetric {
+            if dim != 2 {
+                return Err(e(
+                    "scene.geometry",
+                    format!("\"rz\" needs dimension = 2 (coordinates r, z), got {dim}"),
+                ));
+            }
+            if self.domain.periodic[0].is_some() {
+                return Err(e(
+                    "domain.periodic.x",
+                    "the radial axis of an \"rz\" scene cannot be periodic".into(),
+                ));
+            }
+            if d.correction == Correction::None {
+                return Err(e(
+                    "discretisation.correction",
+                    "\"none\" is not consistent at the axis of an \"rz\" scene (a one-sided \
+                     neighbourhood); use \"fpm\" or \"gradient-only\""
+                        .into(),
                 ));
             }
         }

@@ -67,7 +67,9 @@ pub enum Geometry {
     Cartesian,
     /// Axisymmetric (`D = 2` only): particles in the meridional half-plane, coordinates
     /// `(r, z)` with `r > 0`; masses and volumes are per radian. The strain rate gains the hoop
-    /// component `v_r / r`, and the forces its adjoint (`solver::axisymmetric`).
+    /// component `v_r / r`, and the forces its adjoint (`solver::axisymmetric`). Scene files
+    /// may write it `"rz"`.
+    #[serde(alias = "rz")]
     Axisymmetric,
 }
 

@@ -169,6 +169,10 @@ pub struct Solver<const D: usize> {
     h_tmp: Vec<f64>,
     /// `V_i sigma_tt,i` of the last force evaluation (RZ only).
     sv_hoop: Vec<f64>,
+    /// Hoop factors `k_i` (`1/r_i` away from the axis) at the current positions (RZ only),
+    /// and scratch arrays for them.
+    hoop_k: Vec<f64>,
+    hoop_scratch: (Vec<Mat<D>>, Vec<Vect<D>>),
     /// `v^{n+1/2}`, kept over the second half kick.
     v_half: Vec<Vect<D>>,
     had_neighbours: Vec<bool>,
@@ -250,6 +254,8 @@ impl<const D: usize> Solver<D> {
             h_half: Vec::new(),
             h_tmp: Vec::new(),
             sv_hoop: Vec::new(),
+            hoop_k: Vec::new(),
+            hoop_scratch: (Vec::new(), Vec::new()),
             v_half: Vec::new(),
             had_neighbours: vec![],
             prescribed,
@@ -419,6 +425,11 @@ impl<const D: usize> Solver<D> {
         self.op
             .rebuild(&p.x, &self.vol, &self.kc.kernels, &k, &self.domain);
         self.fallbacks_total += self.op.fallbacks.total() as u64;
+        if self.config.geometry == Geometry::Axisymmetric {
+            let reach = self.kc.radius.iter().copied().fold(0.0, f64::max);
+            let (s, f) = &mut self.hoop_scratch;
+            axisymmetric::hoop_factors(&self.op, &p.x, &self.vol, reach, &mut self.hoop_k, s, f);
+        }
         let ctx = ctx!(self);
         for pkg in &mut self.plan.packages {
             pkg.neighbours_updated(&self.state, &ctx, self.full_nl.as_ref());
@@ -458,7 +469,7 @@ impl<const D: usize> Solver<D> {
                 let s_tt = dev.map_or(0.0, |s| s[i][(2, 2)]);
                 *svh = (s_tt - pt[i]) * p.m[i] / p.rho[i];
             });
-            axisymmetric::add_hoop_forces(&p.x, &self.sv_hoop, &mut self.force);
+            axisymmetric::add_hoop_forces(&self.hoop_k, &self.sv_hoop, &mut self.force);
         }
         for pkg in &mut self.plan.packages {
             pkg.add_forces(&self.state, &ctx, &mut self.force);
@@ -574,7 +585,7 @@ impl<const D: usize> Solver<D> {
     fn update_hoop_cur(&mut self) {
         if self.config.geometry == Geometry::Axisymmetric {
             let p = &self.state.particles;
-            axisymmetric::hoop_rates(&p.x, &p.v, &mut self.h_cur);
+            axisymmetric::hoop_rates(&self.hoop_k, &p.v, &mut self.h_cur);
         }
     }
 
@@ -623,8 +634,7 @@ impl<const D: usize> Solver<D> {
         let axi = self.config.geometry == Geometry::Axisymmetric;
         let mut h_half = std::mem::take(&mut self.h_half);
         if axi {
-            let p = &self.state.particles;
-            axisymmetric::hoop_rates(&p.x, &p.v, &mut h_half);
+            axisymmetric::hoop_rates(&self.hoop_k, &self.state.particles.v, &mut h_half);
         }
         if compatible {
             let l_cur = std::mem::take(&mut self.l_cur);
@@ -684,9 +694,8 @@ impl<const D: usize> Solver<D> {
         self.state.particles.v = v;
         let mut ha = std::mem::take(&mut self.h_tmp);
         if axi {
-            let x = &self.state.particles.x;
-            axisymmetric::hoop_rates(x, &self.v_half, &mut ha);
-            axisymmetric::hoop_rates(x, &self.state.particles.v, &mut self.h_cur);
+            axisymmetric::hoop_rates(&self.hoop_k, &self.v_half, &mut ha);
+            axisymmetric::hoop_rates(&self.hoop_k, &self.state.particles.v, &mut self.h_cur);
         }
         if compatible {
             let h_cur = std::mem::take(&mut self.h_cur);
@@ -906,6 +915,13 @@ impl<const D: usize> Solver<D> {
         self.plan
             .get("viscosity")
             .and_then(|p| p.scalar_output("viscous_pressure"))
+    }
+
+    /// The hoop factors `k_i` of the axisymmetric geometry at the current positions (the
+    /// hoop rate is `k_i v_r,i`; `k_i = 1/r_i` beyond one support of the axis, see
+    /// [`axisymmetric`]); empty in Cartesian runs.
+    pub fn hoop_factors(&self) -> &[f64] {
+        &self.hoop_k
     }
 
     /// `S_i = V_i sigma_i` of the last force evaluation.

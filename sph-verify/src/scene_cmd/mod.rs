@@ -202,9 +202,14 @@ fn plan_dim<const D: usize>(scene: &Scene) -> Result<String, String> {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "scene {} ({}D, {} particles): the step calls, in order,",
+        "scene {} ({}, {} particles): the step calls, in order,",
         scene.name,
-        D,
+        match scene.geometry {
+            sph_core::solver::Geometry::Axisymmetric => {
+                "axisymmetric RZ: the hoop rate v_r/r and its adjoint force in every step; masses and energies per radian".to_string()
+            }
+            sph_core::solver::Geometry::Cartesian => format!("{D}D"),
+        },
         solver.len()
     );
     for line in solver.plan_description() {

@@ -43,7 +43,7 @@ fn solver(p: Particles<2>, mat: Material, domain: Domain<2>, cfg: SolverConfig) 
     Solver::new(State::new(p, vec![None; n]), vec![mat], domain, cfg).unwrap()
 }
 
-/// `sum_n v_n . F_n = -sum_i V_i (sigma_i : L_i(v) + sigma_tt,i v_r,i / r_i)` for any `v`:
+/// `sum_n v_n . F_n = -sum_i V_i (sigma_i : L_i(v) + sigma_tt,i k_i v_r,i)` for any `v`:
 /// the hoop force is the exact adjoint of the hoop rate (METHOD.md §16.3).
 #[test]
 fn rz_hoop_force_is_the_adjoint_of_the_hoop_rate() {
@@ -69,12 +69,13 @@ fn rz_hoop_force_is_the_adjoint_of_the_hoop_rate() {
         let l = s.velocity_gradient();
         let sv = s.stress_volume();
         let pr = s.pressure();
+        let k = s.hoop_factors();
         let st = &s.state.particles;
         let (mut lhs, mut rhs, mut scale) = (0.0, 0.0, 0.0);
         for i in 0..st.len() {
             lhs += st.v[i].dot(&f[i]);
             let vol = st.m[i] / st.rho[i];
-            let hoop = -vol * pr[i] * st.v[i][0] / st.x[i][0];
+            let hoop = -vol * pr[i] * st.v[i][0] * k[i];
             let plane = sv[i].dot(&l[i]);
             rhs -= plane + hoop;
             scale += plane.abs() + hoop.abs();
@@ -84,7 +85,7 @@ fn rz_hoop_force_is_the_adjoint_of_the_hoop_rate() {
         assert!(err < 1e-13, "adjoint identity broken: {err:e}");
         // The hoop term is not negligible here (the identity would fail without it).
         let hoop_share: f64 = (0..st.len())
-            .map(|i| (st.m[i] / st.rho[i] * pr[i] * st.v[i][0] / st.x[i][0]).abs())
+            .map(|i| (st.m[i] / st.rho[i] * pr[i] * st.v[i][0] * k[i]).abs())
             .sum();
         assert!(hoop_share > 0.1 * scale, "{hoop_share} vs {scale}");
     }
@@ -254,12 +255,95 @@ fn breathing_period_error(nr: usize) -> f64 {
 }
 
 /// The breathing mode of an elastic cylinder (radial oscillation, the hoop stress half of the
-/// restoring force) has the exact period within 1 % at a / dx = 16 and converges.
+/// restoring force) has the exact period within 0.2 % at a / dx = 16 (measured 0.11 %, and
+/// 0.43 % at a / dx = 8: second order) and converges.
 #[test]
 fn rz_cylinder_breathing_mode_has_the_exact_period() {
     let e8 = breathing_period_error(8);
     let e16 = breathing_period_error(16);
     eprintln!("breathing period error: a/dx = 8 {e8:.3e}, 16 {e16:.3e}");
-    assert!(e16 < 1e-2, "{e16}");
+    assert!(e16 < 2e-3, "{e16}");
     assert!(e16 < e8, "no convergence: {e8} -> {e16}");
+}
+
+/// A uniformly compressed cylinder (`sigma = -p I`, so `sigma_rr = sigma_tt`) is in radial
+/// equilibrium away from its outer free surface: the hoop factor near the axis (module docs
+/// of `axisymmetric`) removes the spurious axis force, which was 0.54 `p V / dx` on the first
+/// column with the exact `1/r`.
+#[test]
+fn rz_uniform_pressure_gives_no_force_at_the_axis() {
+    let mat = material::paper_steel_elastic();
+    let dx = 1e-3;
+    let rho0 = mat.rho0;
+    let p = cylinder(12, 12, dx, &mat, |_, _| rho0 * 1.001, |_, _| Vect::<2>::zeros());
+    let mut s = solver(
+        p,
+        mat.clone(),
+        Domain::open(),
+        rz_config(SmoothingModel::ConstantScalar),
+    );
+    let f = s.evaluate_forces().unwrap().to_vec();
+    let pr = s.pressure()[0];
+    let st = &s.state.particles;
+    let (mut axis, mut surface): (f64, f64) = (0.0, 0.0);
+    for i in 0..st.len() {
+        let (r, z) = (st.x[i][0], st.x[i][1]);
+        if (z - 6.5e-3).abs() < 1e-9 {
+            let fr = f[i][0] / (pr * st.m[i] / st.rho[i] / dx);
+            eprintln!("r/dx = {:.1}: F_r / (p V / dx) = {fr:+.3e}", r / dx);
+            if r < 3.0 * dx {
+                axis = axis.max(fr.abs());
+            }
+            if r > 11.0 * dx {
+                surface = fr;
+            }
+        }
+    }
+    assert!(axis < 1e-10, "axis force {axis:e}");
+    // The outer free surface still pushes outwards, as it must.
+    assert!(surface > 1.0, "{surface}");
+}
+
+/// The price of the axis hoop factor (METHOD.md §16.4): for `v_r = b r` the hoop rate is
+/// exact beyond one support and low on the first columns; measured here so that the
+/// documented numbers follow the code.
+#[test]
+fn rz_hoop_rate_of_a_linear_radial_field_near_the_axis() {
+    let mat = material::paper_steel_elastic();
+    let dx = 1e-3;
+    let b = 100.0;
+    let p = cylinder(
+        12,
+        12,
+        dx,
+        &mat,
+        |_, _| mat.rho0,
+        |r, _| Vect::<2>::new(b * r, 0.0),
+    );
+    let s = solver(
+        p,
+        mat.clone(),
+        Domain::open(),
+        rz_config(SmoothingModel::ConstantScalar),
+    );
+    let k = s.hoop_factors();
+    let st = &s.state.particles;
+    let mut first: f64 = 0.0;
+    for i in 0..st.len() {
+        let (r, z) = (st.x[i][0], st.x[i][1]);
+        let ratio = k[i] * st.v[i][0] / b;
+        if (z - 6.5e-3).abs() < 1e-9 {
+            eprintln!("r/dx = {:.1}: hoop rate / b = {ratio:.4}", r / dx);
+        }
+        if (z - 6.5e-3).abs() < 1e-9 && r < dx {
+            first = ratio;
+        }
+        if r > 3.0 * dx {
+            assert!(
+                (ratio - 1.0).abs() < 1e-12,
+                "interior hoop rate {ratio} at r = {r}"
+            );
+        }
+    }
+    assert!(first > 0.6 && first < 0.8, "first column {first}");
 }
