@@ -16,6 +16,7 @@ pub mod linear_stability;
 pub mod plate_impact_1d;
 pub mod stability;
 pub mod taylor_anvil;
+pub mod taylor_rz;
 pub mod wave_speed;
 
 /// All checks, in run order.
@@ -30,6 +31,7 @@ pub fn registry() -> Vec<Box<dyn Check>> {
         Box::new(impact::Impact),
         Box::new(impact::width::ImpactWidth),
         Box::new(taylor_anvil::TaylorAnvil),
+        Box::new(taylor_rz::TaylorRz),
         Box::new(stability::Stability),
     ]
 }

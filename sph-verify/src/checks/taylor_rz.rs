@@ -1,0 +1,811 @@
+//! Check `taylor_rz`: the Taylor anvil converged in the axisymmetric geometry (METHOD.md §16),
+//! the geometry the problem has. A copper bar (L0 = 32.4 mm, R0 = 3.2 mm) hits a rigid
+//! frictionless wall at 227 m/s and is run to 80 us; the final length and mushroom radius are
+//! refined to convergence (dx halved each level), extrapolated (observed order, Richardson)
+//! and compared with converged finite-element results (Simo 1992, Zienkiewicz et al. 1998,
+//! Foulk et al. 2021): length 21.42-21.48 mm, radius 7.11-7.29 mm. The 3D runs of
+//! `taylor_anvil` at the same dx are the cross-check.
+//!
+//! The check is a declarative study: [`plan`] lists the jobs per tier, [`run_job`] gives one
+//! typed [`Row`] per job, [`criteria`] judges the rows (required criteria decide the verdict,
+//! findings are reported), and the report is generated from the rows.
+//!
+//! Scene `cases/taylor-anvil-rz.toml` (compiled in) with `dx = R0 / n`; at `n = 8, 16, 32, 64`
+//! the lattice fills the bar's length (`L0 / dx = 81 n / 8`) and radius exactly, so mass and
+//! kinetic energy are the bar's own (METHOD.md §16.1); at `n = 4` the bar is 40 layers
+//! (32.0 mm, as in 3D). Definitions (wall at z = 0): `length` = `max z - min z + dx`;
+//! `radius` = `max r + dx/2` over all particles: the mushroom's largest radius (R0 exactly for
+//! the undeformed bar). It lies at the wall or within about 0.4 mm of it: with the
+//! frictionless wall the rim of the contact face lifts slightly, so the radius of the lowest
+//! layer alone is not monotone in dx (6.7 mm at R0/dx = 32 against 7.1 mm one layer up);
+//! `radius_moment` =
+//! `sqrt(2 sum V r^2 / sum V)` over the slab `z < min z + dx` (the 3D check's definition; in
+//! RZ the per-radian volume weights each ring by its circumference, as the 3D volumes do).
+
+use std::time::Instant;
+
+use sph_core::diagnostics::EnergyNorm;
+use sph_core::run::{build_solver, solver_config};
+use sph_core::scene::{Scene, SmoothingKind};
+use sph_core::smoothing::AnisotropyLimiter;
+
+use crate::check::{Cell, Check, CheckContext, CheckError, CheckReport, Table, Tier};
+use crate::checks::taylor_anvil::{LENGTH_BAND_MM, LENGTH_REF_MM, RADIUS_BAND_MM, RADIUS_REF_MM};
+use crate::format::{fmt_num, md_table};
+use crate::plot::{self, Series};
+use crate::study::{all_required_met, criteria_table, Criterion, Refinement, Weight};
+
+/// Energy-budget error bound `|E - E0| / K0` of every RZ run (round-off).
+pub const ENERGY_TOL: f64 = 1e-12;
+/// Validation target: extrapolated length within this of the band centre.
+pub const LENGTH_TARGET: f64 = 0.01;
+/// Validation target: extrapolated radius within this of the band centre.
+pub const RADIUS_TARGET: f64 = 0.03;
+/// Convergence target: change over the last refinement (length and radius).
+pub const LAST_CHANGE_TARGET: f64 = 0.01;
+/// RZ against 3D at the same dx: largest relative difference of length and of radius.
+pub const RZ_VS_3D_TOL: f64 = 0.03;
+/// Aspect-ratio cap of the limited tensor runs.
+pub const LIMITED_ASPECT: f64 = 4.0;
+
+const R0: f64 = 3.2e-3;
+const T_END: f64 = 80e-6;
+const CASE_RZ: &str = include_str!("../../../cases/taylor-anvil-rz.toml");
+const CASE_3D: &str = include_str!("../../../cases/taylor-anvil-3d.toml");
+
+/// The check.
+pub struct TaylorRz;
+
+/// Geometry of a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Geom {
+    /// Axisymmetric.
+    Rz,
+    /// Full 3D (the cross-check).
+    ThreeD,
+}
+
+/// One run: geometry, smoothing, `dx = R0 / n`.
+#[derive(Clone, Copy, Debug)]
+pub struct Job {
+    /// Geometry.
+    pub geom: Geom,
+    /// Smoothing model.
+    pub smoothing: SmoothingKind,
+    /// `R0 / dx`.
+    pub n: usize,
+}
+
+impl Job {
+    fn dx(&self) -> f64 {
+        R0 / self.n as f64
+    }
+    fn model(&self) -> &'static str {
+        self.smoothing.name()
+    }
+    /// Rough cost (particle-steps): particles ~ n^2 (RZ) or n^3 (3D), steps ~ n, and the
+    /// tensor's collapsing step.
+    fn cost(&self) -> f64 {
+        let n = self.n as f64;
+        let g = match self.geom {
+            Geom::Rz => n * n * n,
+            Geom::ThreeD => 12.0 * n * n * n * n,
+        };
+        g * match self.smoothing {
+            SmoothingKind::Tensor => 15.0,
+            SmoothingKind::TensorLimited => 3.0,
+            _ => 1.0,
+        }
+    }
+}
+
+/// The result of one job.
+#[derive(Clone, Debug, Default)]
+pub struct Row {
+    /// Particles.
+    pub particles: usize,
+    /// Steps.
+    pub steps: u64,
+    /// Wall time (s, one thread).
+    pub wall: f64,
+    /// Final length (m).
+    pub length: f64,
+    /// Final mushroom radius (m).
+    pub radius: f64,
+    /// Final second-moment radius (m).
+    pub radius_moment: f64,
+    /// Largest `|E - E0| / K0` over the outputs.
+    pub energy_err: f64,
+    /// Smallest time step.
+    pub dt_min: f64,
+    /// Largest kernel aspect ratio.
+    pub aspect_max: f64,
+    /// Largest equivalent plastic strain.
+    pub eps_p_max: f64,
+    /// Why the run stopped early, if it did.
+    pub error: Option<String>,
+}
+
+/// The jobs of a tier: RZ refinement per smoothing model, and the 3D cross-check pairs.
+pub struct Plan {
+    /// `(smoothing, R0/dx levels)` of the RZ runs, each level twice as fine.
+    pub rz: Vec<(SmoothingKind, Vec<usize>)>,
+    /// Resolutions of the constant-scalar RZ-against-3D pairs.
+    pub cross_3d: Vec<usize>,
+    /// The validation (extrapolated target) is required at this tier; at Quick the check is
+    /// a smoke test (energy and completion only).
+    pub validate: bool,
+}
+
+/// The plan of a tier.
+pub fn plan(tier: Tier) -> Plan {
+    use SmoothingKind::*;
+    match tier {
+        Tier::Quick => Plan {
+            rz: vec![(ConstantScalar, vec![4, 8])],
+            cross_3d: vec![],
+            validate: false,
+        },
+        Tier::Standard => Plan {
+            rz: vec![(ConstantScalar, vec![8, 16, 32]), (Tensor, vec![8])],
+            cross_3d: vec![4],
+            validate: true,
+        },
+        Tier::Full => Plan {
+            rz: vec![
+                (ConstantScalar, vec![8, 16, 32, 64]),
+                (TensorLimited, vec![8, 16, 32]),
+                (Tensor, vec![8, 16]),
+            ],
+            cross_3d: vec![4, 8],
+            validate: true,
+        },
+    }
+}
+
+fn jobs(plan: &Plan) -> Vec<Job> {
+    let mut v = Vec::new();
+    for (smoothing, ns) in &plan.rz {
+        for &n in ns {
+            v.push(Job {
+                geom: Geom::Rz,
+                smoothing: *smoothing,
+                n,
+            });
+        }
+    }
+    for &n in &plan.cross_3d {
+        for geom in [Geom::Rz, Geom::ThreeD] {
+            let job = Job {
+                geom,
+                smoothing: SmoothingKind::ConstantScalar,
+                n,
+            };
+            if !v
+                .iter()
+                .any(|j: &Job| j.geom == geom && j.n == n && j.smoothing == job.smoothing)
+            {
+                v.push(job);
+            }
+        }
+    }
+    v
+}
+
+fn scene_of(job: &Job) -> Result<Scene, String> {
+    let (case, name) = match job.geom {
+        Geom::Rz => (CASE_RZ, "taylor-anvil-rz.toml"),
+        Geom::ThreeD => (CASE_3D, "taylor-anvil-3d.toml"),
+    };
+    let mut s = Scene::from_toml_str(case, name).map_err(|e| e.to_string())?;
+    s.discretisation.dx = job.dx();
+    s.discretisation.smoothing = job.smoothing;
+    if job.smoothing == SmoothingKind::TensorLimited {
+        s.discretisation.limiter = Some(AnisotropyLimiter {
+            max_aspect_ratio: Some(LIMITED_ASPECT),
+            ..Default::default()
+        });
+    }
+    s.time.end = T_END;
+    s.time.output_every = None;
+    s.time.output_times = (1..=8).map(|k| k as f64 * 10e-6).collect();
+    s.validate().map_err(|e| e.to_string())?;
+    Ok(s)
+}
+
+/// Length, mushroom radius and second-moment radius at the wall of the particles (the last
+/// axis is the bar axis, the others radial).
+fn measure<const D: usize>(p: &sph_core::Particles<D>, dx: f64) -> (f64, f64, f64) {
+    let za = D - 1;
+    let r = |i: usize| (0..za).map(|k| p.x[i][k] * p.x[i][k]).sum::<f64>().sqrt();
+    let zmin = p.x.iter().map(|x| x[za]).fold(f64::INFINITY, f64::min);
+    let zmax = p.x.iter().map(|x| x[za]).fold(f64::NEG_INFINITY, f64::max);
+    let (mut rmax, mut v, mut vr2) = (0.0f64, 0.0, 0.0);
+    for i in 0..p.len() {
+        let z = p.x[i][za];
+        rmax = rmax.max(r(i));
+        if z < zmin + dx {
+            v += p.volume(i);
+            vr2 += p.volume(i) * r(i) * r(i);
+        }
+    }
+    let moment = if v > 0.0 { (2.0 * vr2 / v).sqrt() } else { 0.0 };
+    (zmax - zmin + dx, rmax + 0.5 * dx, moment)
+}
+
+fn run_dim<const D: usize>(scene: &Scene, dx: f64, row: &mut Row) {
+    let (mut solver, _) = match build_solver::<D>(scene, solver_config(scene)) {
+        Ok(x) => x,
+        Err(e) => {
+            row.error = Some(format!("setup: {e}"));
+            return;
+        }
+    };
+    solver.discard_last_good();
+    row.particles = solver.len();
+    row.dt_min = f64::INFINITY;
+    let d0 = solver.diagnostics();
+    for t in scene.output_schedule() {
+        let mut dt_min = row.dt_min;
+        let r = solver.advance_to(t, |s| dt_min = dt_min.min(s.dt_last));
+        row.dt_min = dt_min;
+        if let Err(e) = r {
+            row.error = Some(format!("solver: {e}"));
+            break;
+        }
+        let d = solver.diagnostics();
+        row.energy_err = row.energy_err.max(EnergyNorm::InitialKinetic.rel_err(&d, &d0));
+        row.aspect_max = row.aspect_max.max(d.aspect_max);
+        row.eps_p_max = d.eps_p_max;
+    }
+    (row.length, row.radius, row.radius_moment) = measure(&solver.state.particles, dx);
+    row.steps = solver.state.step;
+}
+
+/// Run one job (errors become the row's `error`).
+pub fn run_job(job: &Job) -> Row {
+    let start = Instant::now();
+    let mut row = Row::default();
+    match scene_of(job) {
+        Ok(scene) => match job.geom {
+            Geom::Rz => run_dim::<2>(&scene, job.dx(), &mut row),
+            Geom::ThreeD => run_dim::<3>(&scene, job.dx(), &mut row),
+        },
+        Err(e) => row.error = Some(format!("scene: {e}")),
+    }
+    row.wall = start.elapsed().as_secs_f64();
+    row
+}
+
+/// The refinement of one RZ model's length and radius (levels in plan order).
+struct ModelResult {
+    smoothing: SmoothingKind,
+    ns: Vec<usize>,
+    length: Option<Refinement>,
+    radius: Option<Refinement>,
+}
+
+fn model_results(plan: &Plan, runs: &[(Job, Row)]) -> Vec<ModelResult> {
+    plan.rz
+        .iter()
+        .map(|(smoothing, ns)| {
+            let rows: Vec<&Row> = ns
+                .iter()
+                .filter_map(|&n| {
+                    runs.iter()
+                        .find(|(j, _)| j.geom == Geom::Rz && j.smoothing == *smoothing && j.n == n)
+                        .map(|(_, r)| r)
+                })
+                .collect();
+            let complete = rows.len() == ns.len() && rows.iter().all(|r| r.error.is_none());
+            let of = |f: fn(&Row) -> f64| {
+                complete
+                    .then(|| Refinement::of(&rows.iter().map(|r| f(r)).collect::<Vec<_>>(), 2.0))
+                    .flatten()
+            };
+            ModelResult {
+                smoothing: *smoothing,
+                ns: ns.clone(),
+                length: of(|r| r.length),
+                radius: of(|r| r.radius),
+            }
+        })
+        .collect()
+}
+
+fn rel_err(x: f64, reference_mm: f64) -> f64 {
+    (x * 1e3 - reference_mm).abs() / reference_mm
+}
+
+/// The criteria: energy to round-off in every RZ run (required at every tier); at Standard and
+/// Full the constant-scalar model converged (last refinement) and its extrapolation within the
+/// targets, the finest level (Full: >= 32), and RZ against 3D at the finest cross-check
+/// resolution (required at Full); the other models' numbers as findings.
+fn criteria(plan: &Plan, runs: &[(Job, Row)], models: &[ModelResult]) -> Vec<Criterion> {
+    let mut c = Vec::new();
+    let rz: Vec<&Row> = runs
+        .iter()
+        .filter(|(j, _)| j.geom == Geom::Rz)
+        .map(|(_, r)| r)
+        .collect();
+    let complete = rz.iter().all(|r| r.error.is_none());
+    let e_max = rz.iter().map(|r| r.energy_err).fold(0.0, f64::max);
+    c.push(Criterion::required(
+        "rz_energy_drift_max",
+        "largest |E - E0| / K0 over every output of every RZ run (every run completed)",
+        complete.then_some(e_max),
+        ENERGY_TOL,
+    ));
+    if !plan.validate {
+        return c;
+    }
+    for m in models {
+        let name = m.smoothing.name().replace('-', "_");
+        let recommended = m.smoothing == SmoothingKind::ConstantScalar;
+        let w = if recommended {
+            Weight::Required
+        } else {
+            Weight::Finding
+        };
+        let ext = |r: &Option<Refinement>| r.and_then(|r| r.extrapolated);
+        c.push(Criterion::new(
+            w,
+            format!("taylor_rz_{name}_length_extrapolated_rel_err"),
+            format!("Richardson length vs {LENGTH_REF_MM} mm"),
+            ext(&m.length).map(|l| rel_err(l, LENGTH_REF_MM)),
+            LENGTH_TARGET,
+        ));
+        c.push(Criterion::new(
+            w,
+            format!("taylor_rz_{name}_radius_extrapolated_rel_err"),
+            format!("Richardson radius vs {RADIUS_REF_MM} mm"),
+            ext(&m.radius).map(|r| rel_err(r, RADIUS_REF_MM)),
+            RADIUS_TARGET,
+        ));
+        let last = match (m.length, m.radius) {
+            (Some(l), Some(r)) => Some(l.last_change.max(r.last_change)),
+            _ => None,
+        };
+        c.push(Criterion::new(
+            w,
+            format!("taylor_rz_{name}_last_refinement_change"),
+            "larger of the length and radius changes over the last halving of dx",
+            last,
+            LAST_CHANGE_TARGET,
+        ));
+    }
+    let finest = plan
+        .rz
+        .iter()
+        .find(|(s, _)| *s == SmoothingKind::ConstantScalar)
+        .and_then(|(_, ns)| ns.last().copied())
+        .unwrap_or(0);
+    let target_finest = 32;
+    c.push(Criterion::required(
+        "taylor_rz_finest_r0_over_dx_shortfall",
+        format!("R0/dx of the finest constant-scalar run is {finest}; shortfall below {target_finest}"),
+        Some((target_finest as f64 - finest as f64).max(0.0)),
+        0.0,
+    ));
+    if let Some(&n) = plan.cross_3d.last() {
+        let find = |g: Geom| {
+            runs.iter()
+                .find(|(j, r)| {
+                    j.geom == g
+                        && j.n == n
+                        && j.smoothing == SmoothingKind::ConstantScalar
+                        && r.error.is_none()
+                })
+                .map(|(_, r)| r)
+        };
+        let (a, b) = (find(Geom::Rz), find(Geom::ThreeD));
+        let diff = |f: fn(&Row) -> f64| a.zip(b).map(|(a, b)| (f(a) - f(b)).abs() / f(b));
+        let w = if n >= 8 { Weight::Required } else { Weight::Finding };
+        c.push(Criterion::new(
+            w,
+            "rz_vs_3d_taylor_length_rel_diff",
+            format!("|L_rz - L_3d| / L_3d, constant scalar, R0/dx = {n}"),
+            diff(|r| r.length),
+            RZ_VS_3D_TOL,
+        ));
+        c.push(Criterion::new(
+            w,
+            "rz_vs_3d_taylor_radius_rel_diff",
+            format!("|R_rz - R_3d| / R_3d (mushroom radius), constant scalar, R0/dx = {n}"),
+            diff(|r| r.radius),
+            RZ_VS_3D_TOL,
+        ));
+    }
+    c
+}
+
+impl Check for TaylorRz {
+    fn name(&self) -> &'static str {
+        "taylor_rz"
+    }
+
+    fn description(&self) -> &'static str {
+        "Taylor anvil converged in RZ: copper bar 32.4 x 3.2 mm at 227 m/s on a rigid wall, dx \
+         halved to R0/dx = 32-64, observed order and Richardson extrapolation of length and \
+         radius against converged FE results; RZ against 3D at the same dx"
+    }
+
+    fn run(&self, ctx: &CheckContext) -> Result<CheckReport, CheckError> {
+        let plan = plan(ctx.tier);
+        let jobs = jobs(&plan);
+        let pb = crate::progress::bar(jobs.len() as u64, "taylor_rz", ctx.progress);
+        let rows = crate::parallel::run_parallel(&jobs, Job::cost, |j| {
+            let r = run_job(j);
+            pb.inc(1);
+            r
+        });
+        pb.finish_and_clear();
+        let runs: Vec<(Job, Row)> = jobs.into_iter().zip(rows).collect();
+        Ok(report(ctx.tier, &plan, &runs))
+    }
+}
+
+fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckReport {
+    let mut rep = CheckReport::new("taylor_rz", tier);
+    let models = model_results(plan, runs);
+    let crit = criteria(plan, runs, &models);
+    for c in &crit {
+        if let Some(v) = c.value {
+            rep.metric(c.name.clone(), v);
+        }
+    }
+    let pass = all_required_met(&crit);
+    let scalar = models
+        .iter()
+        .find(|m| m.smoothing == SmoothingKind::ConstantScalar);
+    let headline = scalar
+        .and_then(|m| {
+            m.length
+                .zip(m.radius)
+                .map(|(l, r)| (m.ns.last().copied().unwrap_or(0), l, r))
+        })
+        .map(|(n, l, r)| {
+            let ext = |x: Option<f64>| x.map_or_else(|| "n/a".into(), |v| format!("{:.3} mm", v * 1e3));
+            format!(
+                "constant scalar at R0/dx = {n}: L = {:.3} mm, R = {:.3} mm; extrapolated L = {}, R = {}",
+                l.finest * 1e3,
+                r.finest * 1e3,
+                ext(l.extrapolated),
+                ext(r.extrapolated)
+            )
+        })
+        .unwrap_or_else(|| "constant-scalar refinement incomplete".into());
+    let unmet: Vec<String> = crit
+        .iter()
+        .filter(|c| c.weight == Weight::Required && !c.met())
+        .map(|c| c.name.clone())
+        .collect();
+    let verdict = match (plan.validate, pass) {
+        (false, true) => format!(
+            "smoke test (validation not judged at this tier): energy exact, runs complete; {headline}"
+        ),
+        (false, false) => format!("smoke test failed: {}", unmet.join(", ")),
+        (true, true) => format!("converged and within the FE band targets: {headline}"),
+        (true, false) => format!("not met: {}; {headline}", unmet.join(", ")),
+    };
+    rep.verdict(pass, verdict);
+    for m in &models {
+        let name = m.smoothing.name().replace('-', "_");
+        for (q, r) in [("length", m.length), ("radius", m.radius)] {
+            if let Some(r) = r {
+                rep.metric(format!("taylor_rz_{name}_{q}_finest_mm"), r.finest * 1e3);
+                if let Some(p) = r.order {
+                    rep.metric(format!("taylor_rz_{name}_{q}_observed_order"), p);
+                }
+                if let Some(e) = r.extrapolated {
+                    rep.metric(format!("taylor_rz_{name}_{q}_extrapolated_mm"), e * 1e3);
+                }
+            }
+        }
+    }
+    let finest = plan
+        .rz
+        .iter()
+        .flat_map(|(_, ns)| ns.iter().copied())
+        .max()
+        .unwrap_or(0);
+    rep.metric("taylor_rz_finest_r0_over_dx", finest as f64);
+    rep.metric("runs_total", runs.len() as f64);
+    rep.metric(
+        "runs_failed",
+        runs.iter().filter(|(_, r)| r.error.is_some()).count() as f64,
+    );
+
+    rep.md(format!(
+        "Copper bar L0 = 32.4 mm, R0 = 3.2 mm, 227 m/s onto a rigid frictionless wall, to 80 us, \
+         in the axisymmetric geometry (METHOD.md §16; scene `cases/taylor-anvil-rz.toml`). \
+         Reference (converged FE: Simo 1992, Zienkiewicz et al. 1998, Foulk et al. 2021): \
+         length {}-{} mm, mushroom radius at the wall {}-{} mm (ours: the largest radius, \
+         `max r + dx/2`; see the module docs); errors against the band centres \
+         {LENGTH_REF_MM} and {RADIUS_REF_MM} mm. dx is halved from level to level; the observed \
+         order `p = log2(|f1 - f2| / |f2 - f3|)` and the Richardson estimate \
+         `f3 + (f3 - f2) / (2^p - 1)` come from the three finest levels (no estimate when they \
+         are not monotone or `p` is outside [0.5, 4]). Energies are per radian. Runs are \
+         single-threaded, side by side.\n",
+        LENGTH_BAND_MM.0, LENGTH_BAND_MM.1, RADIUS_BAND_MM.0, RADIUS_BAND_MM.1
+    ));
+    rep.md("## Criteria\n");
+    rep.md(criteria_table(&crit));
+    rep.md("\n## Refinement per model\n");
+    let mut rows_md = Vec::new();
+    for m in &models {
+        for (q, r, reference) in [
+            ("length", m.length, LENGTH_REF_MM),
+            ("radius", m.radius, RADIUS_REF_MM),
+        ] {
+            let opt = |x: Option<f64>| x.map_or_else(|| "n/a".into(), fmt_num);
+            rows_md.push(vec![
+                m.smoothing.name().to_string(),
+                q.to_string(),
+                format!("{:?}", m.ns),
+                r.map_or_else(|| "incomplete".into(), |r| fmt_num(r.finest * 1e3)),
+                opt(r.and_then(|r| r.order)),
+                opt(r.and_then(|r| r.extrapolated).map(|e| e * 1e3)),
+                opt(r
+                    .and_then(|r| r.extrapolated)
+                    .map(|e| 100.0 * (e * 1e3 - reference) / reference)),
+                opt(r.map(|r| 100.0 * r.last_change)),
+            ]);
+        }
+    }
+    rep.md(md_table(
+        &[
+            "smoothing",
+            "quantity",
+            "R0/dx",
+            "finest (mm)",
+            "order",
+            "extrapolated (mm)",
+            "extrapolated err (%)",
+            "last change (%)",
+        ],
+        &rows_md,
+    ));
+    rep.md("\n## Runs\n");
+    let header = [
+        "geometry",
+        "smoothing",
+        "r0_over_dx",
+        "particles",
+        "steps",
+        "wall_s",
+        "length_mm",
+        "radius_mm",
+        "radius_moment_mm",
+        "length_rel_err",
+        "radius_rel_err",
+        "energy_err",
+        "dt_min",
+        "aspect_max",
+        "eps_p_max",
+        "status",
+    ];
+    let mut table = Table::new("runs", &header);
+    let mut md_rows = Vec::new();
+    for (j, r) in runs {
+        let ok = r.error.is_none();
+        let num = |x: f64| if ok { Cell::from(x) } else { Cell::from("failed") };
+        let geom = match j.geom {
+            Geom::Rz => "rz",
+            Geom::ThreeD => "3d",
+        };
+        let status = r.error.clone().unwrap_or_else(|| "ok".into());
+        table.push(vec![
+            geom.into(),
+            j.model().into(),
+            j.n.into(),
+            r.particles.into(),
+            r.steps.into(),
+            r.wall.into(),
+            num(r.length * 1e3),
+            num(r.radius * 1e3),
+            num(r.radius_moment * 1e3),
+            num(rel_err(r.length, LENGTH_REF_MM)),
+            num(rel_err(r.radius, RADIUS_REF_MM)),
+            r.energy_err.into(),
+            r.dt_min.into(),
+            r.aspect_max.into(),
+            r.eps_p_max.into(),
+            status.clone().into(),
+        ]);
+        let f = |x: f64| if ok { fmt_num(x) } else { "failed".into() };
+        md_rows.push(vec![
+            geom.into(),
+            j.model().into(),
+            j.n.to_string(),
+            r.particles.to_string(),
+            r.steps.to_string(),
+            fmt_num(r.wall),
+            f(r.length * 1e3),
+            f(r.radius * 1e3),
+            f(r.radius_moment * 1e3),
+            fmt_num(r.energy_err),
+            fmt_num(r.aspect_max),
+            status,
+        ]);
+    }
+    rep.md(md_table(
+        &[
+            "geometry",
+            "smoothing",
+            "R0/dx",
+            "particles",
+            "steps",
+            "wall (s)",
+            "length (mm)",
+            "radius (mm)",
+            "moment radius (mm)",
+            "energy err",
+            "aspect max",
+            "status",
+        ],
+        &md_rows,
+    ));
+    rep.table(table);
+
+    // Plots: length and radius against R0/dx (with the band), and the error against wall time.
+    let series = |q: fn(&Row) -> f64, x: fn(&Job, &Row) -> f64| -> Vec<Series> {
+        plan.rz
+            .iter()
+            .map(|(s, _)| {
+                let pts = runs
+                    .iter()
+                    .filter(|(j, r)| j.geom == Geom::Rz && j.smoothing == *s && r.error.is_none())
+                    .map(|(j, r)| (x(j, r), q(r)))
+                    .collect();
+                Series::new(s.name(), pts)
+            })
+            .collect()
+    };
+    let band = |lo: f64, hi: f64, xs: (f64, f64)| {
+        vec![
+            Series::new("FE band", vec![(xs.0, lo), (xs.1, lo)]),
+            Series::new("", vec![(xs.0, hi), (xs.1, hi)]),
+        ]
+    };
+    let xs = (4.0, finest.max(8) as f64);
+    for (name, q, b, title) in [
+        (
+            "length_vs_resolution",
+            (|r: &Row| r.length * 1e3) as fn(&Row) -> f64,
+            LENGTH_BAND_MM,
+            "final length (mm)",
+        ),
+        (
+            "radius_vs_resolution",
+            |r: &Row| r.radius * 1e3,
+            RADIUS_BAND_MM,
+            "mushroom radius (mm)",
+        ),
+    ] {
+        let mut s = series(q, |j, _| j.n as f64);
+        s.extend(band(b.0, b.1, xs));
+        match plot::linear(&format!("Taylor anvil RZ: {title}"), "R0 / dx", title, &s) {
+            Ok(svg) => {
+                rep.plot(name, svg);
+            }
+            Err(e) => {
+                rep.warn(format!("plot {name}: {e}"));
+            }
+        }
+    }
+    for (name, q, reference) in [
+        (
+            "length_err_vs_wall",
+            (|r: &Row| r.length) as fn(&Row) -> f64,
+            LENGTH_REF_MM,
+        ),
+        ("radius_err_vs_wall", |r: &Row| r.radius, RADIUS_REF_MM),
+    ] {
+        let s: Vec<Series> = plan
+            .rz
+            .iter()
+            .map(|(sm, _)| {
+                let pts = runs
+                    .iter()
+                    .filter(|(j, r)| j.geom == Geom::Rz && j.smoothing == *sm && r.error.is_none())
+                    .map(|(_, r)| (r.wall, rel_err(q(r), reference)))
+                    .collect();
+                Series::new(sm.name(), pts)
+            })
+            .collect();
+        match plot::loglog(
+            "Taylor anvil RZ: error against run time (one thread)",
+            "wall time (s)",
+            "relative error vs band centre",
+            &s,
+        ) {
+            Ok(svg) => {
+                rep.plot(name, svg);
+            }
+            Err(e) => {
+                rep.warn(format!("plot {name}: {e}"));
+            }
+        }
+    }
+    rep
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(length_mm: f64, radius_mm: f64) -> Row {
+        Row {
+            length: length_mm * 1e-3,
+            radius: radius_mm * 1e-3,
+            energy_err: 1e-15,
+            ..Default::default()
+        }
+    }
+
+    fn scalar_runs(values: &[(usize, f64, f64)]) -> Vec<(Job, Row)> {
+        values
+            .iter()
+            .map(|&(n, l, r)| {
+                (
+                    Job {
+                        geom: Geom::Rz,
+                        smoothing: SmoothingKind::ConstantScalar,
+                        n,
+                    },
+                    row(l, r),
+                )
+            })
+            .collect()
+    }
+
+    fn plan_of(ns: Vec<usize>) -> Plan {
+        Plan {
+            rz: vec![(SmoothingKind::ConstantScalar, ns)],
+            cross_3d: vec![],
+            validate: true,
+        }
+    }
+
+    #[test]
+    fn converged_sequence_within_the_band_passes() {
+        // Length converging to 21.45 at first order, radius to 7.2.
+        let runs = scalar_runs(&[(8, 21.85, 7.6), (16, 21.65, 7.4), (32, 21.55, 7.3)]);
+        let p = plan_of(vec![8, 16, 32]);
+        let m = model_results(&p, &runs);
+        let c = criteria(&p, &runs, &m);
+        let l = m[0].length.unwrap();
+        assert!((l.extrapolated.unwrap() * 1e3 - 21.45).abs() < 1e-9);
+        // The last change is 0.46 % (length) and 1.4 % (radius): not converged by the rule.
+        assert!(!all_required_met(&c));
+        assert!(c
+            .iter()
+            .any(|c| c.name.ends_with("last_refinement_change") && !c.met()));
+    }
+
+    #[test]
+    fn a_failed_run_fails_the_energy_and_refinement_criteria() {
+        let mut runs = scalar_runs(&[(8, 21.8, 7.0), (16, 21.6, 7.1), (32, 21.5, 7.15)]);
+        runs[2].1.error = Some("solver: crossed the axis".into());
+        let p = plan_of(vec![8, 16, 32]);
+        let m = model_results(&p, &runs);
+        let c = criteria(&p, &runs, &m);
+        assert!(m[0].length.is_none());
+        assert!(!all_required_met(&c));
+        let energy = c.iter().find(|c| c.name == "rz_energy_drift_max").unwrap();
+        assert!(energy.value.is_none());
+    }
+
+    #[test]
+    fn quick_tier_is_a_smoke_test_on_energy_only() {
+        let runs = scalar_runs(&[(4, 25.0, 5.0), (8, 24.0, 5.5)]);
+        let p = Plan {
+            validate: false,
+            ..plan_of(vec![4, 8])
+        };
+        let rep = report(Tier::Quick, &p, &runs);
+        assert!(rep.pass, "{}", rep.verdict);
+        assert!(rep.verdict.starts_with("smoke test"), "{}", rep.verdict);
+    }
+}
