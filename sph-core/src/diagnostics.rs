@@ -113,6 +113,93 @@ pub enum FailureCause {
     /// The equation of state could not be evaluated.
     #[error("equation of state: {0}")]
     Eos(String),
+    /// The kinetic or `|internal|` energy grew beyond `SolverConfig::energy_growth_limit`
+    /// times the energy scale: the solution is blowing up, whatever the budget says.
+    #[error(
+        "{which} energy {energy:.3e} J exceeds {limit:.0e} x the energy scale {scale:.3e} J \
+         (initial kinetic + |internal| + |boundary work|): the solution is blowing up (the \
+         energy budget can still close); the particle named holds the largest share"
+    )]
+    EnergyGrowth {
+        /// `"kinetic"` or `"internal"`.
+        which: &'static str,
+        /// That energy now.
+        energy: f64,
+        /// The multiple allowed.
+        limit: f64,
+        /// The energy scale.
+        scale: f64,
+    },
+    /// A specific internal energy below the floor (`SolverConfig::u_floor_fraction`).
+    #[error(
+        "specific internal energy {u:.3e} J/kg below the floor {floor:.3e} J/kg \
+         (-u_floor_fraction c_L0^2 of its material): an unphysical state"
+    )]
+    InternalEnergyFloor {
+        /// The particle's specific internal energy.
+        u: f64,
+        /// The floor of its material.
+        floor: f64,
+    },
+    /// A fixed time step above the stable step (the CFL step with `cfl = 1`).
+    #[error(
+        "fixed time step {dt:.3e} s is {ratio:.3} x the stable step {stable:.3e} s (the CFL \
+         step with cfl = 1): the run would blow up; use a smaller `dt` or the CFL condition"
+    )]
+    FixedDtAboveStable {
+        /// The fixed step.
+        dt: f64,
+        /// The stable step.
+        stable: f64,
+        /// `dt / stable`.
+        ratio: f64,
+    },
+    /// A fixed time step so far below the stable step that the run would stall.
+    #[error(
+        "fixed time step {dt:.3e} s is {ratio:.3e} x the stable step {stable:.3e} s (below \
+         the stall fraction {fraction:.0e}): the run would stall"
+    )]
+    FixedDtStalls {
+        /// The fixed step.
+        dt: f64,
+        /// The stable step.
+        stable: f64,
+        /// `dt / stable`.
+        ratio: f64,
+        /// `SolverConfig::stall_fraction`.
+        fraction: f64,
+    },
+    /// The time step would need too many steps to reach the next target time.
+    #[error(
+        "time step {dt:.3e} s would need {steps:.3e} steps for the remaining {remaining:.3e} s \
+         (limit {limit:.0e}): the run stalls"
+    )]
+    TimeStepStall {
+        /// The time step.
+        dt: f64,
+        /// Time left to the target.
+        remaining: f64,
+        /// `remaining / dt`.
+        steps: f64,
+        /// `SolverConfig::stall_steps`.
+        limit: f64,
+    },
+    /// `SolverConfig::max_steps` steps were taken before the end time.
+    #[error("step limit reached: max_steps = {0} steps taken before the end time")]
+    StepLimit(u64),
+    /// Particles have no neighbour but themselves before the first step (the support is too
+    /// small for the spacing); the particle named is the first of them.
+    #[error(
+        "has no neighbours at step 0 ({count} of {total} particles isolated): h_over_dx is too \
+         small for the particle spacing (or set time.isolated = \"ballistic\" to let isolated \
+         particles fly)"
+    )]
+    IsolatedAtStart {
+        /// Isolated particles.
+        count: usize,
+        /// All particles.
+        total: usize,
+    },
 }
 
 /// How an energy-budget error `|E - E_0|` (`E = kinetic + internal - boundary work`,

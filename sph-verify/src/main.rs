@@ -4,7 +4,8 @@
 //! sph-verify list                                   the checks and what they do
 //! sph-verify run [NAMES...] [--tier T] [--out DIR] [--force]
 //!                                                   run checks (all by default), write reports
-//! sph-verify scene FILE.toml [--out DIR]            run a user scene
+//! sph-verify scene FILE.toml [--out DIR] [--max-wall SECONDS]
+//!                                                   run a user scene
 //! ```
 //!
 //! `run` writes `DIR/<check>/` per check (atomically, see `sph_verify::report`) and
@@ -94,6 +95,10 @@ enum Command {
         /// and exit without running.
         #[arg(long)]
         plan: bool,
+        /// Stop the run between two steps after this many seconds of wall-clock time: the
+        /// results so far go to OUT/<scene>.failed/ and the command fails, naming the limit.
+        #[arg(long, value_name = "SECONDS")]
+        max_wall: Option<f64>,
     },
 }
 
@@ -193,9 +198,10 @@ fn main() -> ExitCode {
             out,
             no_progress,
             plan: false,
+            max_wall,
         } => {
             install_interrupt_handler();
-            sph_verify::scene_cmd::run_scene(&file, &out, !no_progress, &INTERRUPT)
+            sph_verify::scene_cmd::run_scene(&file, &out, !no_progress, &INTERRUPT, max_wall)
                 .map(|()| true)
                 .map_err(CliError::Failed)
         }

@@ -140,7 +140,24 @@ impl Ctx<'_> {
             output_every: t.output_every,
             energy_update: t.energy_update.unwrap_or_default(),
             isolated: t.isolated.unwrap_or_default(),
+            max_steps: t.max_steps,
+            energy_growth_limit: t
+                .energy_growth_limit
+                .unwrap_or(SolverConfig::default().energy_growth_limit),
         };
+        if time.max_steps == Some(0) {
+            return Err(self.err("time.max_steps", "must be at least 1, got 0"));
+        }
+        let g = time.energy_growth_limit;
+        if !(g.is_finite() && g > 1.0) {
+            return Err(self.err(
+                "time.energy_growth_limit",
+                format!(
+                    "must be a finite multiple > 1 of the initial energy scale, got {}",
+                    super::validate::num(g)
+                ),
+            ));
+        }
 
         let mut materials = Vec::with_capacity(raw.materials.len());
         for (i, m) in raw.materials.into_iter().enumerate() {

@@ -76,6 +76,8 @@ pub(super) struct RawTime {
     pub(super) output_every: Option<f64>,
     pub(super) energy_update: Option<EnergyUpdate>,
     pub(super) isolated: Option<IsolatedParticles>,
+    pub(super) max_steps: Option<u64>,
+    pub(super) energy_growth_limit: Option<f64>,
 }
 
 #[derive(Deserialize)]

@@ -98,6 +98,13 @@ pub struct TimeControl {
     /// `isolated` (optional, default `"stop"`): what a particle that loses all its
     /// neighbours does: `"stop"` the run, or fly on `"ballistic"` (counted).
     pub isolated: IsolatedParticles,
+    /// `max_steps` (optional, >= 1): the run stops with an error when it has taken this many
+    /// steps before the end time (`SolverConfig::max_steps`).
+    pub max_steps: Option<u64>,
+    /// `energy_growth_limit` (optional, default 1e3, > 1): the run stops when the kinetic or
+    /// `|internal|` energy exceeds this multiple of the initial energy scale plus the boundary
+    /// work (`SolverConfig::energy_growth_limit`).
+    pub energy_growth_limit: f64,
 }
 
 // `time.energy_update`, `[viscosity]` and `[contact] mode` use the solver's types:

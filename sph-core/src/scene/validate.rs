@@ -5,6 +5,13 @@ use super::limits::MAX_OUTPUTS;
 use super::schema::*;
 use super::{Scene, SceneError, AXES};
 
+/// The range of `discretisation.h_over_dx`: at 0.5 the support radius `2h` is one spacing
+/// (fewer neighbours leave the corrected gradient undefined), at 5 a 3D particle already has
+/// about 4000 neighbours (the scenes use 1.3: 30 to 60).
+pub(super) const H_OVER_DX_MIN: f64 = 0.5;
+/// See [`H_OVER_DX_MIN`].
+pub(super) const H_OVER_DX_MAX: f64 = 5.0;
+
 fn positive(v: f64) -> Result<(), String> {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -85,6 +92,18 @@ impl Scene {
         let d = &self.discretisation;
         positive(d.dx).map_err(|r| e("discretisation.dx", r))?;
         positive(d.h_over_dx).map_err(|r| e("discretisation.h_over_dx", r))?;
+        if !(H_OVER_DX_MIN..=H_OVER_DX_MAX).contains(&d.h_over_dx) {
+            return Err(e(
+                "discretisation.h_over_dx",
+                format!(
+                    "must be in [{H_OVER_DX_MIN}, {H_OVER_DX_MAX}], got {}: below, the support \
+                     (radius 2h) holds no neighbour at the lattice spacing; above, every \
+                     particle has thousands of neighbours (about (4h/dx)^dim) and the search \
+                     and the operator explode in time and memory",
+                    num(d.h_over_dx)
+                ),
+            ));
+        }
         if !d.lattice.supports(dim) {
             return Err(e(
                 "discretisation.lattice",
@@ -368,6 +387,18 @@ mod tests {
                 "h_over_dx = -1.3",
                 "discretisation.h_over_dx",
                 "> 0",
+            ),
+            (
+                "h_over_dx = 1.3",
+                "h_over_dx = 0.1",
+                "discretisation.h_over_dx",
+                "no neighbour",
+            ),
+            (
+                "h_over_dx = 1.3",
+                "h_over_dx = 1000",
+                "discretisation.h_over_dx",
+                "explode",
             ),
             ("end = 1.0", "end = 0.0", "time.end", "> 0"),
             ("end = 1.0", "end = 1.0\ncfl = 1.5", "time.cfl", "cfl <= 1"),

@@ -67,7 +67,9 @@ pub struct SolverConfig {
     pub operator: OperatorConfig,
     /// Courant number.
     pub cfl: f64,
-    /// Fixed time step (convergence studies) instead of the CFL condition.
+    /// Fixed time step (convergence studies) instead of the CFL condition. The first step
+    /// rejects one above the stable step (the CFL step with `cfl = 1`) or below
+    /// `stall_fraction` of it.
     pub fixed_dt: Option<f64>,
     /// Energy update.
     pub energy_update: EnergyUpdate,
@@ -79,6 +81,27 @@ pub struct SolverConfig {
     pub resort_every: u64,
     /// The run stops if `dt` falls below this fraction of the first step.
     pub dt_floor_fraction: f64,
+    /// The run stops when the kinetic energy or `|internal energy|` exceeds this multiple of
+    /// the energy scale `K0 + |U0| + |W(t)| + 1e-9 sum m c_L0^2` (initial kinetic and
+    /// internal energy, the boundary work so far, and a floor for a body starting at rest:
+    /// the elastic energy of a uniform strain of about 4e-5). The compatible update keeps the
+    /// budget closed while an unstable solution grows, so only this guard sees it (METHOD.md
+    /// §12.1). Default 1e3; `f64::INFINITY` turns it off.
+    pub energy_growth_limit: f64,
+    /// The run stops when a particle's specific internal energy falls below
+    /// `-u_floor_fraction c_L0^2`, with `c_L0` its material's longitudinal sound speed at the
+    /// reference state (the scale of the energy of a strain of order one; a consistent state
+    /// has `u` near or above 0). Default 0.1; `f64::INFINITY` turns it off.
+    pub u_floor_fraction: f64,
+    /// Stop with an error instead of taking a step beyond this many (`None`: no limit).
+    pub max_steps: Option<u64>,
+    /// A fixed `dt` below this fraction of the stable step (the CFL step with `cfl = 1`) is
+    /// rejected at the first step: the run would stall. Default 1e-6.
+    pub stall_fraction: f64,
+    /// The run stops when the time step would need more than this many steps to reach the
+    /// next target time of [`crate::solver::Solver::step_towards`] (an absolute guard: the
+    /// collapse guard is relative to the first step, which can itself be tiny). Default 1e9.
+    pub stall_steps: f64,
     /// Penalty scale `kappa` of separable contact and rigid walls (see `contact`).
     pub contact_penalty: f64,
     /// Hourglass control coefficient `alpha` (see `hourglass`); `None`: off.
@@ -109,6 +132,11 @@ impl Default for SolverConfig {
             contact: ContactMode::Continuum,
             resort_every: 50,
             dt_floor_fraction: 1e-4,
+            energy_growth_limit: 1e3,
+            u_floor_fraction: 0.1,
+            max_steps: None,
+            stall_fraction: 1e-6,
+            stall_steps: 1e9,
             contact_penalty: 1.0,
             hourglass: None,
             neighbour_skin: 0.15,

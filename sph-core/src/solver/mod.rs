@@ -175,6 +175,11 @@ pub struct Solver<const D: usize> {
     pub isolated_events: u64,
     last_good: Option<State<D>>,
     keep_last_good: bool,
+    /// `K0 + |U0| + 1e-9 sum m c_L0^2`: the energy scale of the growth guard without the
+    /// boundary work (`SolverConfig::energy_growth_limit`).
+    energy_scale0: f64,
+    /// Floor of the specific internal energy per material (`SolverConfig::u_floor_fraction`).
+    u_floor: Vec<f64>,
     /// Unfiltered gather lists (separable contact only).
     full_nl: Option<NeighbourList>,
     /// Candidate lists reused over steps (see `SolverConfig::neighbour_skin`).
@@ -245,6 +250,8 @@ impl<const D: usize> Solver<D> {
             isolated_events: 0,
             last_good: None,
             keep_last_good: true,
+            energy_scale0: 0.0,
+            u_floor: Vec::new(),
             full_nl: None,
             verlet: VerletLists::new(skin),
         };
@@ -253,12 +260,50 @@ impl<const D: usize> Solver<D> {
         }
         solver.rebuild_operator();
         solver.had_neighbours = (0..n).map(|i| solver.op.nl.count(i) > 1).collect();
+        // The isolated guard of `check_state` watches only particles that had neighbours:
+        // one alone from the start would never be caught (METHOD.md §12.1).
+        if solver.config.isolated != IsolatedParticles::Ballistic {
+            let count = solver.had_neighbours.iter().filter(|&&h| !h).count();
+            if let Some(i) = solver.had_neighbours.iter().position(|&h| !h) {
+                return Err(fail(
+                    &solver.state,
+                    i,
+                    FailureCause::IsolatedAtStart { count, total: n },
+                ));
+            }
+        }
+        solver.init_energy_guard();
         let v = std::mem::take(&mut solver.state.particles.v);
         solver.op.velocity_gradient(&v, &mut solver.l_cur);
         solver.state.particles.v = v;
         let l0 = solver.l_cur.clone();
         solver.compute_forces(&l0)?;
         Ok(solver)
+    }
+
+    /// The growth guard's energy scale and the internal-energy floors, from the initial
+    /// state and the materials' reference sound speeds (`SolverConfig::energy_growth_limit`,
+    /// `SolverConfig::u_floor_fraction`).
+    fn init_energy_guard(&mut self) {
+        let c0sq: Vec<f64> = self
+            .materials
+            .iter()
+            .map(|m| m.longitudinal_sound_speed(m.rho0, 0.0).powi(2))
+            .map(|c| if c.is_finite() { c } else { 0.0 })
+            .collect();
+        let f = self.config.u_floor_fraction;
+        self.u_floor = c0sq
+            .iter()
+            .map(|c| if f.is_finite() { -f * c } else { f64::NEG_INFINITY })
+            .collect();
+        let p = &self.state.particles;
+        let (mut k, mut u, mut mc2) = (0.0, 0.0, 0.0);
+        for i in 0..p.len() {
+            k += 0.5 * p.m[i] * p.v[i].norm_squared();
+            u += p.m[i] * self.state.u[i];
+            mc2 += p.m[i] * c0sq.get(p.material[i] as usize).copied().unwrap_or(0.0);
+        }
+        self.energy_scale0 = k + u.abs() + 1e-9 * mc2;
     }
 
     fn separable(&self) -> bool {
@@ -539,14 +584,23 @@ impl<const D: usize> Solver<D> {
         self.step_dt(dt)
     }
 
-    /// One step of length `dt` (guards: finite, positive, not collapsed).
+    /// One step of length `dt` (guards: the step limit, finite, positive, not collapsed; at
+    /// the first step, a fixed `dt` within the stable step).
     fn step_dt(&mut self, dt: f64) -> Result<f64, SimulationError> {
+        if let Some(max) = self.config.max_steps {
+            if self.state.step >= max {
+                return Err(fail(&self.state, usize::MAX, FailureCause::StepLimit(max)));
+            }
+        }
         if !dt.is_finite() || dt <= 0.0 {
             return Err(fail(
                 &self.state,
                 usize::MAX,
                 FailureCause::NonFinite("time step"),
             ));
+        }
+        if self.dt0.is_none() {
+            self.check_fixed_dt()?;
         }
         let dt0 = *self.dt0.get_or_insert(dt);
         if dt < self.config.dt_floor_fraction * dt0 {
@@ -633,6 +687,7 @@ impl<const D: usize> Solver<D> {
         self.l_half = l_half;
         self.dt_last = dt;
         self.check_state()?;
+        self.check_energy()?;
         if self.config.isolated == IsolatedParticles::Ballistic {
             // Count each loss once; a particle that meets others again is watched again.
             for i in 0..self.len() {
@@ -677,7 +732,80 @@ impl<const D: usize> Solver<D> {
             .for_each(|(i, r)| *r *= (-l[i].trace() * dt).exp());
     }
 
-    /// Guards (METHOD.md §12.1): non-finite values, non-positive density, lost neighbours.
+    /// A fixed `dt` against the stable step, the CFL step with `cfl = 1` (the packages'
+    /// vote divided by the configured Courant number): above it the run would blow up,
+    /// below `stall_fraction` of it the run would stall (METHOD.md §12.1).
+    fn check_fixed_dt(&self) -> Result<(), SimulationError> {
+        let Some(dt) = self.config.fixed_dt else {
+            return Ok(());
+        };
+        let ctx = ctx!(self);
+        let vote = self
+            .plan
+            .packages
+            .iter()
+            .map(|p| p.time_step(&self.state, &ctx))
+            .fold(f64::INFINITY, f64::min);
+        let stable = vote / self.config.cfl;
+        if !(stable.is_finite() && stable > 0.0) {
+            return Ok(());
+        }
+        let ratio = dt / stable;
+        let cause = if ratio > 1.0 {
+            FailureCause::FixedDtAboveStable { dt, stable, ratio }
+        } else if ratio < self.config.stall_fraction {
+            FailureCause::FixedDtStalls {
+                dt,
+                stable,
+                ratio,
+                fraction: self.config.stall_fraction,
+            }
+        } else {
+            return Ok(());
+        };
+        Err(fail(&self.state, usize::MAX, cause))
+    }
+
+    /// The energy-growth guard (METHOD.md §12.1): kinetic or `|internal|` energy beyond
+    /// `energy_growth_limit` times `energy_scale0 + |W|`. One pass of two sums per step;
+    /// the particle named is the one with the largest share of that energy.
+    fn check_energy(&self) -> Result<(), SimulationError> {
+        let limit = self.config.energy_growth_limit;
+        if limit.is_nan() || limit == f64::INFINITY {
+            return Ok(());
+        }
+        let p = &self.state.particles;
+        let u = &self.state.u;
+        let kin = |i: usize| 0.5 * p.m[i] * p.v[i].norm_squared();
+        let int = |i: usize| p.m[i] * u[i];
+        let int_abs = |i: usize| int(i).abs();
+        let (k, e) = (0..p.len())
+            .into_par_iter()
+            .map(|i| (kin(i), int(i)))
+            .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        let scale = self.energy_scale0 + self.state.boundary_work.abs();
+        let bound = limit * scale;
+        let (which, energy, share): (_, _, &dyn Fn(usize) -> f64) = if k > bound {
+            ("kinetic", k, &kin)
+        } else if e.abs() > bound {
+            ("internal", e.abs(), &int_abs)
+        } else {
+            return Ok(());
+        };
+        let i = (0..p.len())
+            .max_by(|&a, &b| share(a).total_cmp(&share(b)))
+            .unwrap_or(usize::MAX);
+        let cause = FailureCause::EnergyGrowth {
+            which,
+            energy,
+            limit,
+            scale,
+        };
+        Err(fail(&self.state, i, cause))
+    }
+
+    /// Guards (METHOD.md §12.1): non-finite values, non-positive density, internal energy
+    /// below its floor, lost neighbours.
     fn check_state(&self) -> Result<(), SimulationError> {
         let p = &self.state.particles;
         let st = &self.state;
@@ -699,6 +827,10 @@ impl<const D: usize> Solver<D> {
                 }
                 if !st.u[i].is_finite() {
                     return Some((i, FailureCause::NonFinite("internal energy")));
+                }
+                let floor = self.u_floor.get(p.material[i] as usize).copied();
+                if let Some(floor) = floor.filter(|&f| st.u[i] < f) {
+                    return Some((i, FailureCause::InternalEnergyFloor { u: st.u[i], floor }));
                 }
                 if let Some(s) = s {
                     if !s[i].iter().all(|v| v.is_finite()) {
@@ -741,6 +873,17 @@ impl<const D: usize> Solver<D> {
     pub fn step_towards(&mut self, t_end: f64) -> Result<f64, SimulationError> {
         let mut dt = self.time_step();
         let remaining = t_end - self.state.t;
+        // Absolute stall guard: the collapse guard of `step_dt` is relative to the first
+        // step, which may itself be tiny (a huge initial velocity).
+        if dt.is_finite() && dt > 0.0 && remaining / dt > self.config.stall_steps {
+            let cause = FailureCause::TimeStepStall {
+                dt,
+                remaining,
+                steps: remaining / dt,
+                limit: self.config.stall_steps,
+            };
+            return Err(fail(&self.state, usize::MAX, cause));
+        }
         if dt > remaining {
             dt = remaining;
         } else if dt > 0.5 * remaining && dt < remaining {

@@ -39,13 +39,28 @@ use place::Staging;
 
 /// Run the scene described by the TOML file `path`, writing its output under `out_dir`;
 /// `progress` says whether progress is shown (see [`crate::progress::RunProgress`]). The run
-/// stops between two steps once `interrupt` is set, and keeps what it computed so far.
-pub fn run_scene(path: &Path, out_dir: &Path, progress: bool, interrupt: &AtomicBool) -> Result<(), String> {
+/// stops between two steps once `interrupt` is set, or once it has run `max_wall` seconds
+/// (`--max-wall`; a failed run, written to `<scene>.failed/`), and keeps what it computed so
+/// far.
+pub fn run_scene(
+    path: &Path,
+    out_dir: &Path,
+    progress: bool,
+    interrupt: &AtomicBool,
+    max_wall: Option<f64>,
+) -> Result<(), String> {
     let scene = Scene::from_file(path).map_err(|e| e.to_string())?;
+    if let Some(w) = max_wall {
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(format!(
+                "--max-wall: must be a finite number of seconds >= 0, got {w}"
+            ));
+        }
+    }
     match scene.dimension {
-        1 => run_dim::<1>(&scene, out_dir, progress, interrupt),
-        2 => run_dim::<2>(&scene, out_dir, progress, interrupt),
-        3 => run_dim::<3>(&scene, out_dir, progress, interrupt),
+        1 => run_dim::<1>(&scene, out_dir, progress, interrupt, max_wall),
+        2 => run_dim::<2>(&scene, out_dir, progress, interrupt, max_wall),
+        3 => run_dim::<3>(&scene, out_dir, progress, interrupt, max_wall),
         d => Err(format!(
             "{}: field `scene.dimension`: {d} is not 1, 2 or 3",
             scene.source
@@ -229,8 +244,18 @@ fn run_dim<const D: usize>(
     out_dir: &Path,
     progress: bool,
     interrupt: &AtomicBool,
+    max_wall: Option<f64>,
 ) -> Result<(), String> {
     let start = Instant::now();
+    // Asked between steps, like `interrupt`; remembered so the stop is reported as the limit.
+    let wall_hit = Cell::new(false);
+    let over_wall = || {
+        let hit = max_wall.is_some_and(|w| start.elapsed().as_secs_f64() >= w);
+        if hit {
+            wall_hit.set(true);
+        }
+        hit
+    };
     // Every folder is checked (and its staging folder made) before any compute.
     let results = Staging::create(out_dir, &scene.name, "--out")?;
     let frames = if !scene.output.vtk {
@@ -317,14 +342,25 @@ fn run_dim<const D: usize>(
             }
         },
         |s: &Solver<D>| bar.update(s.state.step, s.state.t, s.dt_last),
-        || interrupt.load(Ordering::Relaxed) || io_failed.get(),
+        || interrupt.load(Ordering::Relaxed) || io_failed.get() || over_wall(),
     );
     bar.finish();
     drop(series);
     let io_error = io_error.into_inner();
-    let interrupted = matches!(stopped, Some(Stopped::Interrupted)) && io_error.is_none();
+    let stopped_by_wall = matches!(stopped, Some(Stopped::Interrupted))
+        && io_error.is_none()
+        && wall_hit.get()
+        && !interrupt.load(Ordering::Relaxed);
+    let interrupted = matches!(stopped, Some(Stopped::Interrupted)) && io_error.is_none() && !stopped_by_wall;
     let err: Option<String> = match &stopped {
         Some(Stopped::Failed(e)) => Some(e.to_string()),
+        Some(Stopped::Interrupted) if stopped_by_wall => Some(format!(
+            "wall-clock limit --max-wall {} s reached at step {}, t = {:.6e} s (of end time {:.6e} s)",
+            max_wall.unwrap_or_default(),
+            solver.state.step,
+            solver.state.t,
+            end
+        )),
         Some(Stopped::Interrupted) if interrupted => Some(format!(
             "interrupted at step {}, t = {:.6e} s",
             solver.state.step, solver.state.t
@@ -346,6 +382,7 @@ fn run_dim<const D: usize>(
         "wall_seconds": wall,
         "completed": completed,
         "interrupted": interrupted,
+        "wall_limit_reached": stopped_by_wall,
         "error": err,
         "energy_rel_err_max": if emax.is_finite() { serde_json::json!(emax) } else { serde_json::Value::Null },
         "plan": solver.plan_description(),
@@ -407,5 +444,55 @@ fn run_dim<const D: usize>(
             },
             dest.display()
         )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `--max-wall` stops the run between steps like an interrupt, but as a failure naming
+    /// the limit: the results so far go to `<scene>.failed/`, never to `<scene>/`.
+    #[test]
+    fn max_wall_stops_the_run_and_writes_it_as_failed() {
+        let dir = crate::check::unique_temp_dir("max-wall").unwrap();
+        let scene = dir.join("wall.toml");
+        let text = r#"
+[scene]
+name = "wall"
+dimension = 1
+[discretisation]
+dx = 10e-6
+lattice = "square"
+h_over_dx = 1.3
+smoothing = "tensor"
+correction = "fpm"
+[time]
+end = 40e-9
+[[materials]]
+name = "steel"
+preset = "steel-mie-gruneisen"
+[[bodies]]
+name = "bar"
+material = "steel"
+velocity = [100.0]
+shapes = [ { type = "box", min = [-0.2e-3], max = [0.0] } ]
+"#;
+        fs::write(&scene, text).unwrap();
+        let out = dir.join("out");
+        let never = AtomicBool::new(false);
+        let err = run_scene(&scene, &out, false, &never, Some(0.0)).unwrap_err();
+        assert!(err.contains("--max-wall 0 s"), "{err}");
+        assert!(!out.join("wall").exists());
+        let metrics = fs::read_to_string(out.join("wall.failed/metrics.json")).unwrap();
+        let m: serde_json::Value = serde_json::from_str(&metrics).unwrap();
+        assert_eq!(m["completed"], false);
+        assert_eq!(m["interrupted"], false);
+        assert_eq!(m["wall_limit_reached"], true);
+        assert_eq!(m["steps"], 0);
+        // Without a limit the same scene completes.
+        run_scene(&scene, &out, false, &never, None).unwrap();
+        assert!(out.join("wall/metrics.json").exists());
+        let _ = fs::remove_dir_all(&dir);
     }
 }
