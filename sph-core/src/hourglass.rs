@@ -30,8 +30,9 @@ use crate::linalg::{Mat, Vect};
 use crate::neighbours::NeighbourList;
 use crate::operator::{CorrectedOperator, Correction, OperatorConfig};
 
-/// The reference-configuration data and work arrays of the hourglass control.
-#[derive(Clone, Debug)]
+/// The reference-configuration data and work arrays of the hourglass control (serialisable:
+/// a checkpoint carries it, `solver/packages/hourglass.rs`).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct HourglassControl<const D: usize> {
     /// The coefficient `alpha`.
     pub coefficient: f64,

@@ -23,8 +23,9 @@ use crate::linalg::{Mat, Vect};
 /// Particles per parallel work item (fixed: results never depend on the thread count).
 const CHUNK: usize = 512;
 
-/// Gather lists and their transpose, in compressed-row form.
-#[derive(Clone, Debug, Default)]
+/// Gather lists and their transpose, in compressed-row form (serialisable: the hourglass
+/// control's reference lists go into checkpoints).
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct NeighbourList {
     /// `offsets[i]..offsets[i+1]` indexes the pairs of particle `i`.
     pub offsets: Vec<usize>,
@@ -38,6 +39,7 @@ pub struct NeighbourList {
     /// The owner `i` of each transposed entry.
     pub t_owner: Vec<u32>,
     /// Scratch of the transpose (per-band counts).
+    #[serde(skip)]
     t_fill: Vec<Vec<u32>>,
 }
 

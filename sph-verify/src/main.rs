@@ -4,8 +4,8 @@
 //! sph-verify list                                   the checks and what they do
 //! sph-verify run [NAMES...] [--tier T] [--out DIR] [--force]
 //!                                                   run checks (all by default), write reports
-//! sph-verify scene FILE.toml [--out DIR] [--max-wall SECONDS]
-//!                                                   run a user scene
+//! sph-verify scene FILE.toml [--out DIR] [--max-wall SECONDS] [--restart CHECKPOINT]
+//!                                                   run a user scene (or continue it)
 //! ```
 //!
 //! `run` writes `DIR/<check>/` per check (atomically, see `sph_verify::report`) and
@@ -96,9 +96,14 @@ enum Command {
         #[arg(long)]
         plan: bool,
         /// Stop the run between two steps after this many seconds of wall-clock time: the
-        /// results so far go to OUT/<scene>.failed/ and the command fails, naming the limit.
+        /// results so far go to OUT/<scene>.failed/ and the command fails, naming the limit
+        /// (and writes `checkpoint.bin` there for `--restart`).
         #[arg(long, value_name = "SECONDS")]
         max_wall: Option<f64>,
+        /// Continue the run from a checkpoint of this scene (`checkpoint.bin`, written with
+        /// `[output] checkpoint_every`, on SIGINT/SIGTERM and at `--max-wall`) to the end time.
+        #[arg(long, value_name = "CHECKPOINT")]
+        restart: Option<PathBuf>,
     },
 }
 
@@ -199,11 +204,19 @@ fn main() -> ExitCode {
             no_progress,
             plan: false,
             max_wall,
+            restart,
         } => {
             install_interrupt_handler();
-            sph_verify::scene_cmd::run_scene(&file, &out, !no_progress, &INTERRUPT, max_wall)
-                .map(|()| true)
-                .map_err(CliError::Failed)
+            sph_verify::scene_cmd::run_scene_from(
+                &file,
+                &out,
+                !no_progress,
+                &INTERRUPT,
+                max_wall,
+                restart.as_deref(),
+            )
+            .map(|()| true)
+            .map_err(CliError::Failed)
         }
     };
     if INTERRUPT.load(Ordering::Relaxed) && result.is_err() {

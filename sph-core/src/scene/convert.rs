@@ -369,6 +369,7 @@ impl Ctx<'_> {
                         .map_or_else(|| Output::default().directory, PathBuf::from),
                     vtk_format: o.vtk_format.unwrap_or_default(),
                     vtk_every_particle,
+                    checkpoint_every: o.checkpoint_every,
                 }
             }
         };
@@ -462,6 +463,26 @@ mod tests {
         let mut bad = s.clone();
         bad.hourglass = Some(f64::NAN);
         assert_eq!(bad.validate().unwrap_err().field, "stabilisation.hourglass");
+    }
+
+    /// `[output] checkpoint_every` is off by default, read as given, and must be positive.
+    #[test]
+    fn output_checkpoint_every_option() {
+        assert_eq!(parse(BASE).unwrap().output.checkpoint_every, None);
+        let s = parse(&edit(
+            "[[walls]]",
+            "[output]\ncheckpoint_every = 2.5e-9\n[[walls]]",
+        ))
+        .unwrap();
+        assert_eq!(s.output.checkpoint_every, Some(2.5e-9));
+        for bad in ["0.0", "-1e-9"] {
+            let e = parse(&edit(
+                "[[walls]]",
+                &format!("[output]\ncheckpoint_every = {bad}\n[[walls]]"),
+            ))
+            .unwrap_err();
+            assert_eq!(e.field, "output.checkpoint_every", "{bad}");
+        }
     }
 
     /// `neighbour_skin` and `isolated` default to the solver's defaults, are read as given

@@ -183,4 +183,5 @@ pub(super) struct RawOutput {
     pub(super) directory: Option<String>,
     pub(super) vtk_format: Option<VtkFormat>,
     pub(super) vtk_every_particle: Option<i64>,
+    pub(super) checkpoint_every: Option<f64>,
 }

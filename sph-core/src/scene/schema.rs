@@ -226,6 +226,10 @@ pub struct Output {
     /// `vtk_every_particle` (optional, default 1): write only the particles whose id is a
     /// multiple of this (a sparse output for large runs); an integer >= 1.
     pub vtk_every_particle: NonZeroUsize,
+    /// `checkpoint_every` (optional, simulated time, s): write `checkpoint.bin` into the run's
+    /// results folder after the first step at or past every multiple of it (the latest one
+    /// replaces the previous), for `sph-verify scene FILE --restart CHECKPOINT`.
+    pub checkpoint_every: Option<f64>,
 }
 
 impl Default for Output {
@@ -235,6 +239,7 @@ impl Default for Output {
             directory: PathBuf::from("runs"),
             vtk_format: VtkFormat::Binary,
             vtk_every_particle: NonZeroUsize::MIN,
+            checkpoint_every: None,
         }
     }
 }

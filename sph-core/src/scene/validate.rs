@@ -362,6 +362,9 @@ impl Scene {
         if self.output.directory.as_os_str().is_empty() {
             return Err(e("output.directory", "must not be empty".into()));
         }
+        if let Some(every) = self.output.checkpoint_every {
+            positive(every).map_err(|r| e("output.checkpoint_every", r))?;
+        }
         Ok(())
     }
 }

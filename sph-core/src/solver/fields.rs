@@ -5,10 +5,18 @@
 //! into a snapshot, and lists them (name, owner, bytes per particle) for `--plan`. Adding a
 //! per-particle field is therefore one `register` call in the package that owns it: nothing
 //! else in the solver has to remember it (ARCHITECTURE.md shows the plastic state as the
-//! worked example).
+//! worked example). Every field is serialisable, so a checkpoint carries every registered
+//! array without knowing its type ([`FieldRegistry::to_records`], `solver/checkpoint.rs`).
 
 use std::any::Any;
 use std::marker::PhantomData;
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+/// The bounds of a registered field's element type.
+pub trait FieldValue: Clone + Send + Sync + Serialize + DeserializeOwned + 'static {}
+impl<T: Clone + Send + Sync + Serialize + DeserializeOwned + 'static> FieldValue for T {}
 
 /// Type-erased operations on one registered array.
 trait AnyField: Send + Sync {
@@ -19,9 +27,12 @@ trait AnyField: Send + Sync {
     fn as_any(&self) -> &dyn Any;
     fn as_any_mut(&mut self) -> &mut dyn Any;
     fn element_bytes(&self) -> usize;
+    fn type_tag(&self) -> &'static str;
+    fn encode(&self) -> Result<Vec<u8>, postcard::Error>;
+    fn decode_into(&mut self, bytes: &[u8]) -> Result<(), postcard::Error>;
 }
 
-impl<T: Clone + Send + Sync + 'static> AnyField for Vec<T> {
+impl<T: FieldValue> AnyField for Vec<T> {
     fn len(&self) -> usize {
         Vec::len(self)
     }
@@ -47,6 +58,27 @@ impl<T: Clone + Send + Sync + 'static> AnyField for Vec<T> {
     fn element_bytes(&self) -> usize {
         std::mem::size_of::<T>()
     }
+    fn type_tag(&self) -> &'static str {
+        std::any::type_name::<T>()
+    }
+    fn encode(&self) -> Result<Vec<u8>, postcard::Error> {
+        postcard::to_stdvec(self)
+    }
+    fn decode_into(&mut self, bytes: &[u8]) -> Result<(), postcard::Error> {
+        *self = postcard::from_bytes(bytes)?;
+        Ok(())
+    }
+}
+
+/// One serialised field of [`FieldRegistry::to_records`].
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FieldRecord {
+    /// Field name.
+    pub name: String,
+    /// The element type's name (`std::any::type_name`), checked on load.
+    pub type_tag: String,
+    /// The values, postcard-encoded.
+    pub bytes: Vec<u8>,
 }
 
 /// Typed handle of a registered field.
@@ -132,7 +164,7 @@ impl std::fmt::Debug for FieldRegistry {
 impl FieldRegistry {
     /// Register `values` under `name` for package `owner`; a second registration of the same
     /// name and type returns the existing field (its values are kept).
-    pub fn register<T: Clone + Send + Sync + 'static>(
+    pub fn register<T: FieldValue>(
         &mut self,
         name: &'static str,
         owner: &'static str,
@@ -231,6 +263,55 @@ impl FieldRegistry {
         self.entries.iter().any(|e| e.name == name)
     }
 
+    /// Every field as (name, type tag, postcard bytes), in registration order.
+    pub fn to_records(&self) -> Result<Vec<FieldRecord>, String> {
+        self.entries
+            .iter()
+            .map(|e| {
+                Ok(FieldRecord {
+                    name: e.name.to_owned(),
+                    type_tag: e.data.type_tag().to_owned(),
+                    bytes: e
+                        .data
+                        .encode()
+                        .map_err(|err| format!("field `{}`: {err}", e.name))?,
+                })
+            })
+            .collect()
+    }
+
+    /// Load the values of [`FieldRegistry::to_records`] into this registry, which must hold
+    /// the same fields (names and types, in order: a registry built for the same scene). On
+    /// error the registry is unchanged.
+    pub fn load_records(&mut self, records: &[FieldRecord]) -> Result<(), String> {
+        let names = |it: &mut dyn Iterator<Item = String>| it.collect::<Vec<_>>().join(", ");
+        if records.len() != self.entries.len()
+            || records.iter().zip(&self.entries).any(|(r, e)| r.name != e.name)
+        {
+            return Err(format!(
+                "fields [{}] where this run registers [{}]",
+                names(&mut records.iter().map(|r| r.name.clone())),
+                names(&mut self.entries.iter().map(|e| e.name.to_owned()))
+            ));
+        }
+        let mut loaded = self.clone();
+        for (r, e) in records.iter().zip(&mut loaded.entries) {
+            if r.type_tag != e.data.type_tag() {
+                return Err(format!(
+                    "field `{}` has type {} where this run has {}",
+                    r.name,
+                    r.type_tag,
+                    e.data.type_tag()
+                ));
+            }
+            e.data
+                .decode_into(&r.bytes)
+                .map_err(|err| format!("field `{}`: {err}", r.name))?;
+        }
+        *self = loaded;
+        Ok(())
+    }
+
     /// Length of every field (they all have one entry per particle).
     pub fn lengths(&self) -> impl Iterator<Item = (&'static str, usize)> + '_ {
         self.entries.iter().map(|e| (e.name, e.data.len()))
@@ -261,5 +342,37 @@ mod tests {
         assert_eq!(r.get(a), &vec![1.0, 2.0, 3.0]);
         let names: Vec<_> = r.describe().into_iter().map(|f| (f.name, f.bytes)).collect();
         assert_eq!(names, vec![("a", 8), ("b", 4)]);
+    }
+
+    /// Records round-trip every field bit for bit; a registry of another layout or type is
+    /// refused and left unchanged; corrupt bytes are an error, not a panic.
+    #[test]
+    fn field_records_round_trip_and_refuse_other_layouts() {
+        let mut r = FieldRegistry::default();
+        let a = r.register("a", "test", || vec![0.1f64, -2.5e-300, f64::MAX]);
+        let b = r.register("b", "test", || vec![Some(3u32), None, Some(7)]);
+        let recs = r.to_records().unwrap();
+        let mut q = FieldRegistry::default();
+        let qa = q.register("a", "test", || vec![0.0f64; 3]);
+        let qb = q.register("b", "test", || vec![None::<u32>; 3]);
+        q.load_records(&recs).unwrap();
+        let bits = |v: &Vec<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(q.get(qa)), bits(r.get(a)));
+        assert_eq!(q.get(qb), r.get(b));
+
+        let mut other = FieldRegistry::default();
+        other.register("a", "test", || vec![0.0f64; 3]);
+        let e = other.load_records(&recs).unwrap_err();
+        assert!(e.contains("fields [a, b]"), "{e}");
+        let mut typed = FieldRegistry::default();
+        typed.register("a", "test", || vec![0.0f32; 3]);
+        typed.register("b", "test", || vec![None::<u32>; 3]);
+        let e = typed.load_records(&recs).unwrap_err();
+        assert!(e.contains("field `a` has type f64"), "{e}");
+        let mut bad = recs.clone();
+        bad[1].bytes.truncate(2);
+        let e = q.load_records(&bad).unwrap_err();
+        assert!(e.contains("field `b`"), "{e}");
+        assert_eq!(q.get(qb), r.get(b), "a failed load leaves the registry unchanged");
     }
 }

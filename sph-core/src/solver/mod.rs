@@ -20,6 +20,7 @@
 //! positions and densities, the Morton re-sort (the state's field registry and each package
 //! follow it), the guards and the diagnostics.
 
+pub mod checkpoint;
 mod config;
 pub mod fields;
 pub mod packages;

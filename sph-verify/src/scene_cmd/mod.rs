@@ -1,4 +1,5 @@
-//! `sph-verify scene FILE.toml [--out DIR]`: run a user scene from a TOML file.
+//! `sph-verify scene FILE.toml [--out DIR] [--max-wall SECONDS] [--restart CHECKPOINT]`: run a
+//! user scene from a TOML file.
 //!
 //! Writes `DIR/<scene>/timeseries.csv` (diagnostics at `t = 0` and at every output time,
 //! appended and flushed at each one, so a run stopped early keeps its series so far),
@@ -15,8 +16,17 @@
 //! `SolverConfig::last_good_every` steps before the failure; `metrics.json` gives its step and
 //! time as `last_good_step` and `last_good_time`) and marks
 //! `completed: false` with the error; one stopped by `interrupt` (SIGINT/SIGTERM in the CLI)
-//! finishes its current step and marks `completed: false, interrupted: true`. Both make the
+//! finishes its current step, writes `checkpoint.bin` and marks `completed: false,
+//! interrupted: true`; one stopped by `--max-wall` does the same but is marked
+//! `interrupted: false, wall_limit_reached: true` with the limit as its error. All make the
 //! command fail.
+//!
+//! Checkpoints (`sph_core::solver::checkpoint`): with `[output] checkpoint_every`, the latest
+//! checkpoint is written atomically as `checkpoint.bin` in the run's folder after the first
+//! step at or past each multiple of it. `--restart CHECKPOINT` (see [`run_scene_from`])
+//! continues such a run to the end time, bit-identically to the uninterrupted run; its
+//! `timeseries.csv` starts with the rows of the `timeseries.csv` beside the checkpoint up
+//! to the checkpoint's time, so the series reads as one run.
 
 pub mod place;
 
@@ -33,6 +43,7 @@ use sph_core::diagnostics::EnergyNorm;
 use sph_core::output::{write_vtu_file, FrameOptions, InitialPositions};
 use sph_core::run::{build_solver, run_schedule, solver_config, Stopped};
 use sph_core::scene::Scene;
+use sph_core::solver::checkpoint::{scene_hash, Checkpoint};
 use sph_core::solver::{Solver, State};
 
 use place::Staging;
@@ -41,13 +52,26 @@ use place::Staging;
 /// `progress` says whether progress is shown (see [`crate::progress::RunProgress`]). The run
 /// stops between two steps once `interrupt` is set, or once it has run `max_wall` seconds
 /// (`--max-wall`; a failed run, written to `<scene>.failed/`), and keeps what it computed so
-/// far.
+/// far, with a `checkpoint.bin` to continue from ([`run_scene_from`]).
 pub fn run_scene(
     path: &Path,
     out_dir: &Path,
     progress: bool,
     interrupt: &AtomicBool,
     max_wall: Option<f64>,
+) -> Result<(), String> {
+    run_scene_from(path, out_dir, progress, interrupt, max_wall, None)
+}
+
+/// [`run_scene`], continued from the checkpoint file `restart` if given (written by a run of
+/// the same scene file: its hash, dimension and particle count are checked).
+pub fn run_scene_from(
+    path: &Path,
+    out_dir: &Path,
+    progress: bool,
+    interrupt: &AtomicBool,
+    max_wall: Option<f64>,
+    restart: Option<&Path>,
 ) -> Result<(), String> {
     let scene = Scene::from_file(path).map_err(|e| e.to_string())?;
     if let Some(w) = max_wall {
@@ -57,15 +81,36 @@ pub fn run_scene(
             ));
         }
     }
+    let r = Restart {
+        hash: scene_hash(&read_scene_text(path)?),
+        from: restart,
+    };
     match scene.dimension {
-        1 => run_dim::<1>(&scene, out_dir, progress, interrupt, max_wall),
-        2 => run_dim::<2>(&scene, out_dir, progress, interrupt, max_wall),
-        3 => run_dim::<3>(&scene, out_dir, progress, interrupt, max_wall),
+        1 => run_dim::<1>(&scene, out_dir, progress, interrupt, max_wall, &r),
+        2 => run_dim::<2>(&scene, out_dir, progress, interrupt, max_wall, &r),
+        3 => run_dim::<3>(&scene, out_dir, progress, interrupt, max_wall, &r),
         d => Err(format!(
             "{}: field `scene.dimension`: {d} is not 1, 2 or 3",
             scene.source
         )),
     }
+}
+
+/// The text of the scene file `path`, for its hash: read with the same cap as
+/// `Scene::from_file` (`sph_core::scene::limits::MAX_SCENE_FILE_BYTES`), so a file that
+/// grew since it was parsed is not read whole either.
+fn read_scene_text(path: &Path) -> Result<String, String> {
+    use std::io::Read;
+    let cap = sph_core::scene::limits::MAX_SCENE_FILE_BYTES;
+    let err = |e: String| format!("{}: cannot read the scene file: {e}", path.display());
+    let mut bytes = Vec::new();
+    fs::File::open(path)
+        .and_then(|f| f.take(cap + 1).read_to_end(&mut bytes))
+        .map_err(|e| err(e.to_string()))?;
+    if bytes.len() as u64 > cap {
+        return Err(err(format!("more than {cap} bytes")));
+    }
+    String::from_utf8(bytes).map_err(|e| err(e.to_string()))
 }
 
 /// The diagnostics columns of `timeseries.csv`.
@@ -191,9 +236,50 @@ impl TimeSeries {
     }
 
     fn row(&mut self, d: &Diagnostics, d0: &Diagnostics) -> std::io::Result<()> {
-        writeln!(self.file, "{}", csv_row(d, d0))?;
+        self.raw_row(&csv_row(d, d0))
+    }
+
+    fn raw_row(&mut self, row: &str) -> std::io::Result<()> {
+        writeln!(self.file, "{row}")?;
         self.file.flush()
     }
+}
+
+/// The scene's hash and the checkpoint a run continues from.
+struct Restart<'a> {
+    hash: u64,
+    from: Option<&'a Path>,
+}
+
+/// What the CLI keeps in a checkpoint's driver data: the index of the next output, the
+/// initial kinetic, internal and total energy (for `energy_rel_err`) and the largest
+/// relative energy error so far.
+type DriverData = (u64, f64, f64, f64, f64);
+
+/// Driver data as JSON, the floats as their bits (exact round trip).
+fn encode_driver(d: &DriverData) -> Vec<u8> {
+    serde_json::to_vec(&[d.0, d.1.to_bits(), d.2.to_bits(), d.3.to_bits(), d.4.to_bits()]).unwrap_or_default()
+}
+
+fn decode_driver(bytes: &[u8]) -> Result<DriverData, String> {
+    let v: [u64; 5] = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+    let f = f64::from_bits;
+    Ok((v[0], f(v[1]), f(v[2]), f(v[3]), f(v[4])))
+}
+
+/// The rows of `series` (a `timeseries.csv`) up to time `t`, header excluded.
+fn rows_up_to(series: &str, t: f64) -> Vec<String> {
+    series
+        .lines()
+        .skip(1)
+        .take_while(|l| {
+            l.split(',')
+                .next()
+                .and_then(|v| v.parse::<f64>().ok())
+                .is_some_and(|r| r <= t * (1.0 + 1e-12))
+        })
+        .map(str::to_owned)
+        .collect()
 }
 
 /// The plan the scene in `path` declares: the packages its solver calls, in order, and the
@@ -245,6 +331,7 @@ fn run_dim<const D: usize>(
     progress: bool,
     interrupt: &AtomicBool,
     max_wall: Option<f64>,
+    restart: &Restart<'_>,
 ) -> Result<(), String> {
     let start = Instant::now();
     // Asked between steps, like `interrupt`; remembered so the stop is reported as the limit.
@@ -298,28 +385,93 @@ fn run_dim<const D: usize>(
             return Err(e.to_string());
         }
     };
+    // The reference of `displacement` is the state at t = 0, also in a restarted run.
+    let mut initial: Option<InitialPositions> =
+        frame_dir.as_ref().map(|_| InitialPositions::of(&solver.state));
+    // Restart: the checkpoint's state, driver data and the series so far.
+    let mut driver: DriverData = (0, 0.0, 0.0, 0.0, 0.0);
+    let mut restarted = None;
+    if let Some(ck) = restart.from {
+        let loaded = Checkpoint::<D>::read(ck, Some(restart.hash))
+            .and_then(|c| solver.restore(&c).map(|()| c))
+            .map_err(|e| format!("{}: {e}", ck.display()))
+            .and_then(|c| {
+                driver = decode_driver(&c.driver)
+                    .map_err(|e| format!("{}: not a checkpoint of `sph-verify scene` ({e})", ck.display()))?;
+                let beside = ck.with_file_name("timeseries.csv");
+                let rows =
+                    fs::read_to_string(&beside).map_or_else(|_| Vec::new(), |s| rows_up_to(&s, c.time()));
+                rows.iter()
+                    .try_for_each(|r| series.raw_row(r))
+                    .map_err(|e| format!("cannot write timeseries.csv: {e}"))
+            });
+        if let Err(e) = loaded {
+            discard(results, frames);
+            return Err(e);
+        }
+        restarted = Some(ck.display().to_string());
+    }
 
     let mut schedule = scene.output_schedule();
     let end = scene.time.end;
     if schedule.last().is_none_or(|&t| t < end * (1.0 - 1e-12)) {
         schedule.push(end);
     }
+    // Outputs the checkpointed run already wrote are not repeated; frames keep their numbers.
+    let skipped = if restarted.is_some() {
+        schedule.iter().take_while(|&&t| solver.reached(t)).count()
+    } else {
+        0
+    };
+    schedule.drain(..skipped);
+    let driver = RefCell::new(driver);
+    let ck_every = scene.output.checkpoint_every;
+    let mut next_ck = ck_every.map(|e| ((solver.state.t / e).floor() + 1.0) * e);
+    let write_checkpoint = |s: &Solver<D>| -> Result<(), String> {
+        let mut c = s.checkpoint().map_err(|e| e.to_string())?;
+        c.scene_hash = restart.hash;
+        c.driver = encode_driver(&driver.borrow());
+        c.write(&results.dir.join("checkpoint.bin"))
+            .map_err(|e| e.to_string())
+    };
     let mut bar = crate::progress::RunProgress::new(&scene.name, end, progress);
     let mut pvd: Vec<(f64, String)> = Vec::new();
     // The first output error stops the run (the rest would not be written either).
     let io_error: RefCell<Option<String>> = RefCell::new(None);
     let io_failed = Cell::new(false);
-    let mut d0: Option<Diagnostics> = None;
-    let mut initial: Option<InitialPositions> = None;
+    let mut d0: Option<Diagnostics> = restarted.as_ref().map(|_| {
+        let (_, kinetic, internal, total, _) = *driver.borrow();
+        Diagnostics {
+            kinetic,
+            internal,
+            total,
+            ..Default::default()
+        }
+    });
+    let fail = |e: String| {
+        io_failed.set(true);
+        io_error.borrow_mut().get_or_insert(e);
+    };
     let (diags, stopped) = run_schedule(
         &mut solver,
         &schedule,
         |s: &Solver<D>, k, d: &Diagnostics| {
             let d0 = d0.get_or_insert_with(|| d.clone());
-            let fail = |e: String| {
-                io_failed.set(true);
-                io_error.borrow_mut().get_or_insert(e);
-            };
+            {
+                let mut dr = driver.borrow_mut();
+                *dr = (
+                    (k + skipped) as u64 + 1,
+                    d0.kinetic,
+                    d0.internal,
+                    d0.total,
+                    dr.4.max(energy_rel_err(d, d0)),
+                );
+            }
+            // After a restart, output 0 is the checkpointed state, not an output time.
+            if restarted.is_some() && k == 0 {
+                return;
+            }
+            let k = k + skipped;
             if let Err(e) = series.row(d, d0) {
                 fail(format!("cannot write timeseries.csv: {e}"));
             }
@@ -341,17 +493,33 @@ fn run_dim<const D: usize>(
                 }
             }
         },
-        |s: &Solver<D>| bar.update(s.state.step, s.state.t, s.dt_last),
+        |s: &Solver<D>| {
+            bar.update(s.state.step, s.state.t, s.dt_last);
+            if let (Some(every), Some(next)) = (ck_every, next_ck) {
+                if s.state.t >= next * (1.0 - 1e-12) {
+                    next_ck = Some(((s.state.t / every).floor() + 1.0) * every);
+                    if let Err(e) = write_checkpoint(s) {
+                        fail(e);
+                    }
+                }
+            }
+        },
         || interrupt.load(Ordering::Relaxed) || io_failed.get() || over_wall(),
     );
     bar.finish();
     drop(series);
+    // Stopped between two steps (interrupt or --max-wall): the last step is complete, so the
+    // run can be continued from it with --restart.
+    let stopped_between = matches!(stopped, Some(Stopped::Interrupted)) && io_error.borrow().is_none();
+    if stopped_between {
+        if let Err(e) = write_checkpoint(&solver) {
+            fail(e);
+        }
+    }
     let io_error = io_error.into_inner();
-    let stopped_by_wall = matches!(stopped, Some(Stopped::Interrupted))
-        && io_error.is_none()
-        && wall_hit.get()
-        && !interrupt.load(Ordering::Relaxed);
-    let interrupted = matches!(stopped, Some(Stopped::Interrupted)) && io_error.is_none() && !stopped_by_wall;
+    let stopped_by_wall =
+        stopped_between && io_error.is_none() && wall_hit.get() && !interrupt.load(Ordering::Relaxed);
+    let interrupted = stopped_between && io_error.is_none() && !stopped_by_wall;
     let err: Option<String> = match &stopped {
         Some(Stopped::Failed(e)) => Some(e.to_string()),
         Some(Stopped::Interrupted) if stopped_by_wall => Some(format!(
@@ -368,9 +536,12 @@ fn run_dim<const D: usize>(
         _ => io_error.clone(),
     };
     let wall = start.elapsed().as_secs_f64();
-    let d0 = &diags[0];
+    let d0 = d0.as_ref().unwrap_or(&diags[0]);
     let last = diags.last().expect("t = 0 is always recorded");
-    let emax = diags.iter().map(|d| energy_rel_err(d, d0)).fold(0.0, f64::max);
+    let emax = diags
+        .iter()
+        .map(|d| energy_rel_err(d, d0))
+        .fold(driver.borrow().4, f64::max);
     let completed = err.is_none();
     let json = serde_json::json!({
         "scene": scene.name,
@@ -386,6 +557,7 @@ fn run_dim<const D: usize>(
         "error": err,
         "energy_rel_err_max": if emax.is_finite() { serde_json::json!(emax) } else { serde_json::Value::Null },
         "plan": solver.plan_description(),
+        "restarted_from": restarted,
         "last_good_step": solver.last_good().map(|g| g.step),
         "last_good_time": solver.last_good().map(|g| g.t),
         "final": if last.total.is_finite() { serde_json::to_value(last).unwrap_or_default() } else { serde_json::Value::Null },
@@ -448,51 +620,4 @@ fn run_dim<const D: usize>(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// `--max-wall` stops the run between steps like an interrupt, but as a failure naming
-    /// the limit: the results so far go to `<scene>.failed/`, never to `<scene>/`.
-    #[test]
-    fn max_wall_stops_the_run_and_writes_it_as_failed() {
-        let dir = crate::check::unique_temp_dir("max-wall").unwrap();
-        let scene = dir.join("wall.toml");
-        let text = r#"
-[scene]
-name = "wall"
-dimension = 1
-[discretisation]
-dx = 10e-6
-lattice = "square"
-h_over_dx = 1.3
-smoothing = "tensor"
-correction = "fpm"
-[time]
-end = 40e-9
-[[materials]]
-name = "steel"
-preset = "steel-mie-gruneisen"
-[[bodies]]
-name = "bar"
-material = "steel"
-velocity = [100.0]
-shapes = [ { type = "box", min = [-0.2e-3], max = [0.0] } ]
-"#;
-        fs::write(&scene, text).unwrap();
-        let out = dir.join("out");
-        let never = AtomicBool::new(false);
-        let err = run_scene(&scene, &out, false, &never, Some(0.0)).unwrap_err();
-        assert!(err.contains("--max-wall 0 s"), "{err}");
-        assert!(!out.join("wall").exists());
-        let metrics = fs::read_to_string(out.join("wall.failed/metrics.json")).unwrap();
-        let m: serde_json::Value = serde_json::from_str(&metrics).unwrap();
-        assert_eq!(m["completed"], false);
-        assert_eq!(m["interrupted"], false);
-        assert_eq!(m["wall_limit_reached"], true);
-        assert_eq!(m["steps"], 0);
-        // Without a limit the same scene completes.
-        run_scene(&scene, &out, false, &never, None).unwrap();
-        assert!(out.join("wall/metrics.json").exists());
-        let _ = fs::remove_dir_all(&dir);
-    }
-}
+mod tests;

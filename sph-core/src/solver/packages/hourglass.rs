@@ -113,4 +113,26 @@ impl<const D: usize> Package<D> for Hourglass<D> {
     fn diagnostics(&self, _state: &State<D>, d: &mut Diagnostics) {
         d.hourglass_energy = self.energy;
     }
+
+    /// The reference pair data (in the current particle order) and the stored energy; the
+    /// powers `pa`, `pb` are recomputed in every half kick before they are read.
+    fn save_state(&self) -> Result<Vec<u8>, String> {
+        postcard::to_stdvec(&(&self.control, self.energy)).map_err(|e| e.to_string())
+    }
+
+    fn load_state(&mut self, state: &State<D>, _materials: &[Material], bytes: &[u8]) -> Result<(), String> {
+        let (control, energy): (Option<HourglassControl<D>>, f64) =
+            postcard::from_bytes(bytes).map_err(|e| e.to_string())?;
+        let n = state.particles.len();
+        if control.as_ref().is_some_and(|c| c.len() != n) {
+            return Err(format!(
+                "hourglass reference data for another particle count (expected {n})"
+            ));
+        }
+        self.control = control;
+        self.energy = energy;
+        self.pa = vec![0.0; n];
+        self.pb = vec![0.0; n];
+        Ok(())
+    }
 }

@@ -129,6 +129,24 @@ pub trait Package<const D: usize>: Send + Sync {
         &[]
     }
 
+    /// Package-internal data the next step depends on and that the field registry does not
+    /// hold, encoded for a checkpoint (`solver/checkpoint.rs`); empty if there is none.
+    /// Work arrays the next force evaluation recomputes need not be saved.
+    fn save_state(&self) -> Result<Vec<u8>, String> {
+        Ok(Vec::new())
+    }
+
+    /// Restore what [`Package::save_state`] wrote into this package of a solver built for the
+    /// same scene; `state` is already restored (rebuild derived data from it here).
+    fn load_state(
+        &mut self,
+        _state: &State<D>,
+        _materials: &[Material],
+        _bytes: &[u8],
+    ) -> Result<(), String> {
+        Ok(())
+    }
+
     /// Last pressure-like values this package computed, by name (`pressure`, `viscous_pressure`).
     fn scalar_output(&self, _name: &str) -> Option<&[f64]> {
         None

@@ -146,4 +146,34 @@ impl<const D: usize> Package<D> for Penalties<D> {
     fn diagnostics(&self, _state: &State<D>, d: &mut Diagnostics) {
         d.penalty_energy = self.energy;
     }
+
+    /// Spacing, stiffness (only refreshed where a pair or wall acts, so earlier values
+    /// persist), the external force and the energy; the contact pairs are recomputed at the
+    /// neighbour update of the restore.
+    fn save_state(&self) -> Result<Vec<u8>, String> {
+        postcard::to_stdvec(&(&self.spacing, &self.stiffness, &self.f_ext, self.energy))
+            .map_err(|e| e.to_string())
+    }
+
+    fn load_state(
+        &mut self,
+        state: &State<D>,
+        _materials: &[crate::material::Material],
+        bytes: &[u8],
+    ) -> Result<(), String> {
+        type Saved<const D: usize> = (Vec<f64>, Vec<f64>, Vec<Vect<D>>, f64);
+        let (spacing, stiffness, f_ext, energy): Saved<D> =
+            postcard::from_bytes(bytes).map_err(|e| e.to_string())?;
+        let n = state.particles.len();
+        if [spacing.len(), stiffness.len(), f_ext.len()]
+            .iter()
+            .any(|&l| l != 0 && l != n)
+        {
+            return Err(format!(
+                "penalty arrays for another particle count (expected {n})"
+            ));
+        }
+        (self.spacing, self.stiffness, self.f_ext, self.energy) = (spacing, stiffness, f_ext, energy);
+        Ok(())
+    }
 }

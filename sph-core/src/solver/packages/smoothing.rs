@@ -57,4 +57,19 @@ impl<const D: usize> Package<D> for SmoothingEvolution {
     fn diagnostics(&self, _state: &State<D>, d: &mut Diagnostics) {
         d.limited_total = self.limited_total;
     }
+
+    /// The limiter counter.
+    fn save_state(&self) -> Result<Vec<u8>, String> {
+        postcard::to_stdvec(&self.limited_total).map_err(|e| e.to_string())
+    }
+
+    fn load_state(
+        &mut self,
+        _state: &State<D>,
+        _materials: &[crate::material::Material],
+        bytes: &[u8],
+    ) -> Result<(), String> {
+        self.limited_total = postcard::from_bytes(bytes).map_err(|e| e.to_string())?;
+        Ok(())
+    }
 }

@@ -170,6 +170,13 @@ impl<const D: usize> Package<D> for StrengthModel {
         }
     }
 
+    /// Nothing to save: the stress and plastic state are registered fields; the material
+    /// groups are rebuilt from the restored order (the same ascending lists `permute` keeps).
+    fn load_state(&mut self, state: &State<D>, materials: &[Material], _bytes: &[u8]) -> Result<(), String> {
+        self.regroup(state, materials.len());
+        Ok(())
+    }
+
     fn diagnostics(&self, state: &State<D>, d: &mut crate::diagnostics::Diagnostics) {
         if let Some(pid) = self.plastic {
             for ps in state.fields.get(pid) {

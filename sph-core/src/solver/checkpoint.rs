@@ -1,0 +1,408 @@
+//! Checkpoint and restart: everything the next step depends on, so that a run restored from
+//! a checkpoint continues bit-identically to the uninterrupted one (test
+//! `restart_is_bit_identical_to_the_uninterrupted_run`).
+//!
+//! What carries over between steps (see `Solver::step_dt` and `Solver::compute_forces`): the
+//! [`State`] (particles, `u`, every registered field, `t`, `step`, `boundary_work`), `dt0`,
+//! `dt_last`, the counters, `had_neighbours`, `L(v^n)` and the velocity gradient the
+//! viscosity saw in the last force evaluation (`l_half` of the previous step, `L(v^0)` at
+//! step 0), the energy-growth guard's scale `energy_scale0` (from the initial state, so a
+//! restarted run judges growth as the uninterrupted one does), and the packages' own data ([`Package::save_state`](super::packages::Package::save_state)). The
+//! rest is rebuilt on restore: the kernels from the smoothing tensors, the neighbour lists by
+//! a fresh search (the Verlet filter keeps the per-pair order of a fresh search, so the sums
+//! over pairs add in the same order: `neighbour_skin_does_not_change_results` in
+//! `solver/tests.rs`), the operator, and the forces, by `compute_forces` with the saved
+//! `l_half`.
+//!
+//! **File format** (version [`FORMAT_VERSION`]): the magic [`MAGIC`], the format version (u32
+//! little endian), the payload length (u64 LE), the FNV-1a 64 hash of the payload (u64 LE),
+//! and the payload: a postcard-encoded header (dimension, particle count, scene hash, step,
+//! time), then the postcard-encoded [`Checkpoint`]. A checkpoint of another format version,
+//! dimension, scene or particle count is refused with an error saying which; a truncated or
+//! corrupted file fails the length or the hash check.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::fields::FieldRecord;
+use super::{Solver, State};
+use crate::linalg::{Mat, Vect};
+
+/// The first bytes of a checkpoint file.
+pub const MAGIC: &[u8; 8] = b"SPHCKPT\0";
+/// The format version this build writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+/// Bytes before the payload: magic, version, payload length, payload hash.
+const PREAMBLE: usize = 8 + 4 + 8 + 8;
+
+/// Why a checkpoint could not be written, read or restored.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CheckpointError {
+    /// Reading or writing the file failed.
+    #[error("{0}")]
+    Io(String),
+    /// Not a checkpoint, truncated, or corrupted.
+    #[error("not a valid checkpoint: {0}")]
+    Corrupt(String),
+    /// Written by another format version.
+    #[error("checkpoint format version {found}, this build reads version {expected}")]
+    Version {
+        /// Version in the file.
+        found: u32,
+        /// Version this build reads.
+        expected: u32,
+    },
+    /// From another run: `what` (scene, dimension, particles, fields, packages) differs.
+    #[error("checkpoint from another run: its {what} is {found}, this run's is {expected}")]
+    Mismatch {
+        /// What differs.
+        what: &'static str,
+        /// In the checkpoint.
+        found: String,
+        /// In this run.
+        expected: String,
+    },
+    /// The forces could not be evaluated at the restored state.
+    #[error("restored state: {0}")]
+    Simulation(String),
+}
+
+/// FNV-1a 64 of `bytes`: a hash fixed by its definition (stable across builds and
+/// platforms, unlike `std`'s hasher), for the payload check and the scene hash.
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// The hash of a scene a checkpoint carries: FNV-1a 64 of the scene file's text, so any edit
+/// of the file (physics, output times, even a comment) makes its checkpoints refused.
+pub fn scene_hash(scene_text: &str) -> u64 {
+    fnv1a64(scene_text.as_bytes())
+}
+
+#[derive(Serialize, Deserialize)]
+struct Header {
+    dimension: u32,
+    particles: u64,
+    scene_hash: u64,
+    step: u64,
+    t: f64,
+}
+
+/// Everything a [`Solver`] of the same scene needs to continue a run bit-identically (see
+/// the module docs); made by [`Solver::checkpoint`], applied by [`Solver::restore`].
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Checkpoint<const D: usize> {
+    /// Hash of the scene ([`scene_hash`]), checked by [`Checkpoint::from_bytes`]; 0 until set.
+    pub scene_hash: u64,
+    /// Opaque data of the program driving the run (the CLI keeps its output counter and
+    /// initial diagnostics here); empty unless set.
+    pub driver: Vec<u8>,
+    x: Vec<Vect<D>>,
+    v: Vec<Vect<D>>,
+    m: Vec<f64>,
+    rho: Vec<f64>,
+    g: Vec<Mat<D>>,
+    body: Vec<u32>,
+    material: Vec<u32>,
+    id: Vec<u32>,
+    u: Vec<f64>,
+    fields: Vec<FieldRecord>,
+    t: f64,
+    step: u64,
+    boundary_work: f64,
+    dt0: Option<f64>,
+    dt_last: f64,
+    fallbacks_total: u64,
+    isolated_events: u64,
+    had_neighbours: Vec<bool>,
+    energy_scale0: f64,
+    l_cur: Vec<Mat<D>>,
+    l_half: Vec<Mat<D>>,
+    /// (package name, its `save_state` bytes), in plan order.
+    packages: Vec<(String, Vec<u8>)>,
+}
+
+impl<const D: usize> Checkpoint<D> {
+    /// Time of the checkpointed state.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// Steps taken up to the checkpointed state.
+    pub fn step(&self) -> u64 {
+        self.step
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// True if there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// The file's bytes (see the module docs).
+    pub fn to_bytes(&self) -> Result<Vec<u8>, CheckpointError> {
+        let enc = |e: postcard::Error| CheckpointError::Io(format!("cannot encode the checkpoint: {e}"));
+        let header = Header {
+            dimension: D as u32,
+            particles: self.len() as u64,
+            scene_hash: self.scene_hash,
+            step: self.step,
+            t: self.t,
+        };
+        let mut payload = postcard::to_stdvec(&header).map_err(enc)?;
+        payload.extend(postcard::to_stdvec(self).map_err(enc)?);
+        let mut out = Vec::with_capacity(PREAMBLE + payload.len());
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        out.extend_from_slice(&fnv1a64(&payload).to_le_bytes());
+        out.extend(payload);
+        Ok(out)
+    }
+
+    /// Decode a checkpoint, refusing one of another format version or dimension, of another
+    /// scene (if `scene_hash` is given), or a truncated or corrupted one.
+    pub fn from_bytes(bytes: &[u8], scene_hash: Option<u64>) -> Result<Self, CheckpointError> {
+        let corrupt = |s: String| CheckpointError::Corrupt(s);
+        if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+            return Err(corrupt("it does not start with the checkpoint magic".into()));
+        }
+        if bytes.len() < PREAMBLE {
+            return Err(corrupt(format!("truncated: {} bytes", bytes.len())));
+        }
+        let word = |a: usize, b: usize| {
+            bytes[a..b]
+                .iter()
+                .rev()
+                .fold(0u64, |acc, &x| (acc << 8) | x as u64)
+        };
+        let version = word(8, 12) as u32;
+        if version != FORMAT_VERSION {
+            return Err(CheckpointError::Version {
+                found: version,
+                expected: FORMAT_VERSION,
+            });
+        }
+        let len = word(12, 20);
+        let payload = &bytes[PREAMBLE..];
+        if payload.len() as u64 != len {
+            return Err(corrupt(format!(
+                "truncated or extended: payload of {} bytes, the header says {len}",
+                payload.len()
+            )));
+        }
+        if fnv1a64(payload) != word(20, 28) {
+            return Err(corrupt("the payload does not match its hash (corrupted)".into()));
+        }
+        let (header, rest): (Header, &[u8]) =
+            postcard::take_from_bytes(payload).map_err(|e| corrupt(format!("header: {e}")))?;
+        if header.dimension != D as u32 {
+            return Err(CheckpointError::Mismatch {
+                what: "dimension",
+                found: header.dimension.to_string(),
+                expected: D.to_string(),
+            });
+        }
+        if let Some(h) = scene_hash {
+            if header.scene_hash != h {
+                return Err(CheckpointError::Mismatch {
+                    what: "scene hash",
+                    found: format!("{:016x}", header.scene_hash),
+                    expected: format!("{h:016x}"),
+                });
+            }
+        }
+        let c: Self = postcard::from_bytes(rest).map_err(|e| corrupt(format!("body: {e}")))?;
+        let n = c.len();
+        let lens = [
+            c.v.len(),
+            c.m.len(),
+            c.rho.len(),
+            c.g.len(),
+            c.body.len(),
+            c.material.len(),
+            c.id.len(),
+            c.u.len(),
+            c.had_neighbours.len(),
+            c.l_cur.len(),
+            c.l_half.len(),
+        ];
+        if header.particles != n as u64 || lens.iter().any(|&l| l != n) {
+            return Err(corrupt("per-particle arrays of different lengths".into()));
+        }
+        Ok(c)
+    }
+
+    /// Write atomically to `path`: into a temporary file beside it, then renamed over it, so
+    /// an interrupted write never leaves a partial checkpoint under the name.
+    pub fn write(&self, path: &Path) -> Result<(), CheckpointError> {
+        let bytes = self.to_bytes()?;
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let tmp = path.with_file_name(format!(".{name}.tmp"));
+        let io =
+            |e: std::io::Error, p: &Path| CheckpointError::Io(format!("cannot write {}: {e}", p.display()));
+        {
+            use std::io::Write;
+            let mut f = std::fs::File::create(&tmp).map_err(|e| io(e, &tmp))?;
+            f.write_all(&bytes).map_err(|e| io(e, &tmp))?;
+            f.sync_all().map_err(|e| io(e, &tmp))?;
+        }
+        std::fs::rename(&tmp, path).map_err(|e| io(e, path))
+    }
+
+    /// Read and decode the checkpoint file `path` (see [`Checkpoint::from_bytes`]).
+    pub fn read(path: &Path, scene_hash: Option<u64>) -> Result<Self, CheckpointError> {
+        let bytes = std::fs::read(path)
+            .map_err(|e| CheckpointError::Io(format!("cannot read {}: {e}", path.display())))?;
+        Self::from_bytes(&bytes, scene_hash)
+    }
+}
+
+impl<const D: usize> Solver<D> {
+    /// A checkpoint of everything the next step depends on (see the module docs); its
+    /// `scene_hash` is 0 until the caller sets it.
+    pub fn checkpoint(&self) -> Result<Checkpoint<D>, CheckpointError> {
+        let st = &self.state;
+        let p = &st.particles;
+        let packages = self
+            .plan
+            .packages
+            .iter()
+            .map(|pkg| {
+                pkg.save_state()
+                    .map(|b| (pkg.name().to_owned(), b))
+                    .map_err(|e| CheckpointError::Io(format!("package {}: {e}", pkg.name())))
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Checkpoint {
+            scene_hash: 0,
+            driver: Vec::new(),
+            x: p.x.clone(),
+            v: p.v.clone(),
+            m: p.m.clone(),
+            rho: p.rho.clone(),
+            g: p.g.clone(),
+            body: p.body.clone(),
+            material: p.material.clone(),
+            id: p.id.clone(),
+            u: st.u.clone(),
+            fields: st.fields.to_records().map_err(CheckpointError::Io)?,
+            t: st.t,
+            step: st.step,
+            boundary_work: st.boundary_work,
+            dt0: self.dt0,
+            dt_last: self.dt_last,
+            fallbacks_total: self.fallbacks_total,
+            isolated_events: self.isolated_events,
+            had_neighbours: self.had_neighbours.clone(),
+            energy_scale0: self.energy_scale0,
+            l_cur: self.l_cur.clone(),
+            l_half: self.l_half.clone(),
+            packages,
+        })
+    }
+
+    /// Continue from checkpoint `c` in this solver, which must be built for the same scene
+    /// (same particle count, fields and plan of packages; the caller checks the scene hash,
+    /// [`Checkpoint::from_bytes`]). On a mismatch the solver is unchanged; the next step is
+    /// the one the checkpointed run would have taken.
+    pub fn restore(&mut self, c: &Checkpoint<D>) -> Result<(), CheckpointError> {
+        let n = self.len();
+        if c.len() != n {
+            return Err(CheckpointError::Mismatch {
+                what: "particle count",
+                found: c.len().to_string(),
+                expected: n.to_string(),
+            });
+        }
+        let names: Vec<&str> = self.plan.packages.iter().map(|p| p.name()).collect();
+        let saved: Vec<&str> = c.packages.iter().map(|(name, _)| name.as_str()).collect();
+        if names != saved {
+            return Err(CheckpointError::Mismatch {
+                what: "plan of packages",
+                found: saved.join(", "),
+                expected: names.join(", "),
+            });
+        }
+        let mut fields = self.state.fields.clone();
+        fields
+            .load_records(&c.fields)
+            .map_err(|e| CheckpointError::Mismatch {
+                what: "field registry",
+                found: e,
+                expected: "the fields of this scene".into(),
+            })?;
+        if let Some((name, len)) = fields.lengths().find(|&(_, l)| l != n) {
+            return Err(CheckpointError::Corrupt(format!(
+                "field `{name}` has {len} values for {n} particles"
+            )));
+        }
+        let particles = crate::particles::Particles {
+            x: c.x.clone(),
+            v: c.v.clone(),
+            m: c.m.clone(),
+            rho: c.rho.clone(),
+            g: c.g.clone(),
+            body: c.body.clone(),
+            material: c.material.clone(),
+            id: c.id.clone(),
+        };
+        self.state = State {
+            particles,
+            u: c.u.clone(),
+            fields,
+            t: c.t,
+            step: c.step,
+            boundary_work: c.boundary_work,
+        };
+        for (pkg, (_, bytes)) in self.plan.packages.iter_mut().zip(&c.packages) {
+            pkg.load_state(&self.state, &self.materials, bytes)
+                .map_err(|e| CheckpointError::Corrupt(format!("package {}: {e}", pkg.name())))?;
+        }
+        // Fresh kernels, candidate search, operator (as after a re-sort).
+        self.verlet.invalidate();
+        self.kc.built = false;
+        self.rebuild_operator();
+        self.fallbacks_total = c.fallbacks_total;
+        self.dt0 = c.dt0;
+        self.dt_last = c.dt_last;
+        self.isolated_events = c.isolated_events;
+        self.had_neighbours.clone_from(&c.had_neighbours);
+        self.energy_scale0 = c.energy_scale0;
+        self.l_cur.clone_from(&c.l_cur);
+        self.l_half.clone_from(&c.l_half);
+        // The forces of the end of the checkpointed step: the viscosity saw `l_half`, or
+        // `L(v^0)` before the first step (`Solver::new`; `l_half` is still zero then).
+        let r = if self.state.step == 0 {
+            let l0 = self.l_cur.clone();
+            self.compute_forces(&l0)
+        } else {
+            let l = std::mem::take(&mut self.l_half);
+            let r = self.compute_forces(&l);
+            self.l_half = l;
+            r
+        };
+        r.map_err(|e| CheckpointError::Simulation(e.to_string()))?;
+        // The checkpointed state passed every guard.
+        if self.keep_last_good {
+            self.last_good = Some(self.state.clone());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests;

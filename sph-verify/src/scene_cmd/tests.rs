@@ -1,0 +1,144 @@
+use super::*;
+
+/// A free-flying 1D steel bar, 40 ns.
+const WALL: &str = r#"
+[scene]
+name = "wall"
+dimension = 1
+[discretisation]
+dx = 10e-6
+lattice = "square"
+h_over_dx = 1.3
+smoothing = "tensor"
+correction = "fpm"
+[time]
+end = 40e-9
+[[materials]]
+name = "steel"
+preset = "steel-mie-gruneisen"
+[[bodies]]
+name = "bar"
+material = "steel"
+velocity = [100.0]
+shapes = [ { type = "box", min = [-0.2e-3], max = [0.0] } ]
+"#;
+
+/// `--max-wall` stops the run between steps like an interrupt, but as a failure naming
+/// the limit: the results so far go to `<scene>.failed/`, never to `<scene>/`, with a
+/// checkpoint to continue from.
+#[test]
+fn max_wall_stops_the_run_and_writes_it_as_failed() {
+    let dir = crate::check::unique_temp_dir("max-wall").unwrap();
+    let scene = dir.join("wall.toml");
+    fs::write(&scene, WALL).unwrap();
+    let out = dir.join("out");
+    let never = AtomicBool::new(false);
+    let err = run_scene(&scene, &out, false, &never, Some(0.0)).unwrap_err();
+    assert!(err.contains("--max-wall 0 s"), "{err}");
+    assert!(!out.join("wall").exists());
+    let metrics = fs::read_to_string(out.join("wall.failed/metrics.json")).unwrap();
+    let m: serde_json::Value = serde_json::from_str(&metrics).unwrap();
+    assert_eq!(m["completed"], false);
+    assert_eq!(m["interrupted"], false);
+    assert_eq!(m["wall_limit_reached"], true);
+    assert_eq!(m["steps"], 0);
+    let c = Checkpoint::<1>::read(&out.join("wall.failed/checkpoint.bin"), Some(scene_hash(WALL))).unwrap();
+    assert_eq!(c.step(), 0);
+    // Without a limit the same scene completes.
+    run_scene(&scene, &out, false, &never, None).unwrap();
+    assert!(out.join("wall/metrics.json").exists());
+    let _ = fs::remove_dir_all(&dir);
+}
+
+/// A run stopped by `--max-wall` before its first step and continued with `--restart` from
+/// the checkpoint it wrote ends with the same `timeseries.csv`, byte for byte, as the
+/// uninterrupted run (a checkpoint at step 0 restores the forces of `Solver::new`).
+#[test]
+fn restart_after_max_wall_reproduces_the_uninterrupted_run() {
+    let dir = crate::check::unique_temp_dir("max-wall-restart").unwrap();
+    let scene = dir.join("plates.toml");
+    let text = PLATES.replace("[output]\ncheckpoint_every = 12e-9\n", "");
+    fs::write(&scene, &text).unwrap();
+    let never = AtomicBool::new(false);
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    run_scene(&scene, &a, false, &never, None).unwrap();
+    run_scene(&scene, &b, false, &never, Some(0.0)).unwrap_err();
+    let ck = b.join("plates.failed/checkpoint.bin");
+    run_scene_from(&scene, &b, false, &never, None, Some(&ck)).unwrap();
+    let read = |d: &Path| fs::read_to_string(d.join("plates/timeseries.csv")).unwrap();
+    assert_eq!(read(&b), read(&a));
+    let _ = fs::remove_dir_all(&dir);
+}
+
+const PLATES: &str = r#"
+[scene]
+name = "plates"
+dimension = 1
+[discretisation]
+dx = 10e-6
+lattice = "square"
+h_over_dx = 1.3
+smoothing = "tensor"
+correction = "fpm"
+[time]
+end = 40e-9
+output_every = 5e-9
+[viscosity]
+linear = 0.5
+quadratic = 1.0
+[[materials]]
+name = "steel"
+preset = "paper-steel"
+[[bodies]]
+name = "left"
+material = "steel"
+velocity = [300.0]
+shapes = [ { type = "box", min = [-0.2e-3], max = [0.0] } ]
+[[bodies]]
+name = "right"
+material = "steel"
+velocity = [-300.0]
+shapes = [ { type = "box", min = [0.0], max = [0.2e-3] } ]
+[output]
+checkpoint_every = 12e-9
+"#;
+
+/// A run continued with `--restart` from the checkpoint of a completed run's folder
+/// writes the same `timeseries.csv`, byte for byte, as the uninterrupted run; a
+/// checkpoint refused for another scene file fails before any compute, naming the file.
+#[test]
+fn restart_from_checkpoint_reproduces_the_time_series() {
+    let dir = crate::check::unique_temp_dir("restart-cli").unwrap();
+    let scene = dir.join("plates.toml");
+    fs::write(&scene, PLATES).unwrap();
+    let no = AtomicBool::new(false);
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    fs::create_dir_all(&a).unwrap();
+    fs::create_dir_all(&b).unwrap();
+    run_scene(&scene, &a, false, &no, None).unwrap();
+    let ck = a.join("plates/checkpoint.bin");
+    let c = Checkpoint::<1>::read(&ck, Some(scene_hash(PLATES))).unwrap();
+    assert!(
+        c.time() >= 36e-9 && c.time() < 40e-9,
+        "latest checkpoint at {}",
+        c.time()
+    );
+    run_scene_from(&scene, &b, false, &no, None, Some(&ck)).unwrap();
+    let read = |d: &Path| fs::read_to_string(d.join("plates/timeseries.csv")).unwrap();
+    assert_eq!(read(&b), read(&a));
+    assert_eq!(
+        read(&a).lines().count(),
+        1 + 9,
+        "header and outputs at 0, 5, ..., 40 ns"
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(b.join("plates/metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["completed"], true);
+    assert_eq!(m["restarted_from"], ck.display().to_string());
+
+    let other = dir.join("other.toml");
+    fs::write(&other, PLATES.replace("300.0", "200.0")).unwrap();
+    let e = run_scene_from(&other, &b, false, &no, None, Some(&ck)).unwrap_err();
+    assert!(e.contains("checkpoint.bin") && e.contains("scene hash"), "{e}");
+    fs::remove_dir_all(&dir).unwrap();
+}
