@@ -77,6 +77,8 @@ pub(super) struct RawTime {
     pub(super) output_every: Option<f64>,
     pub(super) energy_update: Option<EnergyUpdate>,
     pub(super) isolated: Option<IsolatedParticles>,
+    pub(super) max_steps: Option<u64>,
+    pub(super) energy_growth_limit: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -182,4 +184,5 @@ pub(super) struct RawOutput {
     pub(super) directory: Option<String>,
     pub(super) vtk_format: Option<VtkFormat>,
     pub(super) vtk_every_particle: Option<i64>,
+    pub(super) checkpoint_every: Option<f64>,
 }

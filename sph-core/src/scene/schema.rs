@@ -98,6 +98,13 @@ pub struct TimeControl {
     /// `isolated` (optional, default `"stop"`): what a particle that loses all its
     /// neighbours does: `"stop"` the run, or fly on `"ballistic"` (counted).
     pub isolated: IsolatedParticles,
+    /// `max_steps` (optional, >= 1): the run stops with an error when it has taken this many
+    /// steps before the end time (`SolverConfig::max_steps`).
+    pub max_steps: Option<u64>,
+    /// `energy_growth_limit` (optional, default 1e3, > 1): the run stops when the kinetic or
+    /// `|internal|` energy exceeds this multiple of the initial energy scale plus the boundary
+    /// work (`SolverConfig::energy_growth_limit`).
+    pub energy_growth_limit: f64,
 }
 
 // `time.energy_update`, `[viscosity]` and `[contact] mode` use the solver's types:
@@ -219,6 +226,10 @@ pub struct Output {
     /// `vtk_every_particle` (optional, default 1): write only the particles whose id is a
     /// multiple of this (a sparse output for large runs); an integer >= 1.
     pub vtk_every_particle: NonZeroUsize,
+    /// `checkpoint_every` (optional, simulated time, s): write `checkpoint.bin` into the run's
+    /// results folder after the first step at or past every multiple of it (the latest one
+    /// replaces the previous), for `sph-verify scene FILE --restart CHECKPOINT`.
+    pub checkpoint_every: Option<f64>,
 }
 
 impl Default for Output {
@@ -228,6 +239,7 @@ impl Default for Output {
             directory: PathBuf::from("runs"),
             vtk_format: VtkFormat::Binary,
             vtk_every_particle: NonZeroUsize::MIN,
+            checkpoint_every: None,
         }
     }
 }
