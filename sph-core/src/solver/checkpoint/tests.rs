@@ -53,6 +53,13 @@ fn on_wall() -> String {
         + "[[walls]]\npoint = [0.0, 0.0]\nnormal = [0.0, 1.0]\n"
 }
 
+/// The wall case in RZ (the bar a solid cylinder from the axis).
+fn rz_on_wall() -> String {
+    on_wall()
+        .replace("dimension = 2\n", "dimension = 2\ngeometry = \"rz\"\n")
+        .replace("min = [-12e-6, 2e-6]", "min = [0.0, 2e-6]")
+}
+
 fn solver(text: &str) -> Solver<2> {
     let scene = Scene::from_toml_str(text, "restart.toml").unwrap();
     let mut config = solver_config(&scene);
@@ -126,7 +133,7 @@ fn run_and_restart(text: &str, at: u64) -> (Solver<2>, Solver<2>) {
 
 /// A run restored from a checkpoint is bit-identical to the uninterrupted one, with 1 and 2
 /// threads, for a plastic tensor impact with viscosity, one with hourglass control and
-/// separable contact, and one onto a rigid wall.
+/// separable contact, and one onto a rigid wall, in plane strain and in RZ.
 #[test]
 fn restart_is_bit_identical_to_the_uninterrupted_run() {
     let cases = [
@@ -136,6 +143,7 @@ fn restart_is_bit_identical_to_the_uninterrupted_run() {
             impact("separable", "[stabilisation]\nhourglass = 0.1\n"),
         ),
         ("rigid wall", on_wall()),
+        ("rz rigid wall", rz_on_wall()),
     ];
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new()
