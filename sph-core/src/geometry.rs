@@ -296,6 +296,34 @@ impl Shape {
     }
 }
 
+impl Shape {
+    /// Volume per radian of the solid of revolution about the axis `r = 0` that the shape
+    /// sweeps in an RZ scene (the part at `r >= 0`): a box `[r0, r1] x [z0, z1]` gives
+    /// `(r1^2 - r0^2) / 2 (z1 - z0)` (`r0` clipped at 0); a disk (or 2D sphere) centred on
+    /// the axis `2 R^3 / 3` (a ball), one clear of the axis `pi R^2 r_c` (a torus, by
+    /// Pappus). `None` where no closed form is used here (a disk cut by the axis off its
+    /// centre).
+    pub fn measure_rz(&self) -> Option<f64> {
+        use std::f64::consts::PI;
+        match self {
+            Shape::Box { min, max } => {
+                let (r0, r1) = (min[0].max(0.0), max[0].max(0.0));
+                Some(0.5 * (r1 * r1 - r0 * r0) * (max[1] - min[1]))
+            }
+            Shape::Disk { centre, radius } | Shape::Sphere { centre, radius } => {
+                if centre[0] == 0.0 {
+                    Some(2.0 / 3.0 * radius.powi(3))
+                } else if centre[0] >= *radius {
+                    Some(PI * radius * radius * centre[0])
+                } else {
+                    None
+                }
+            }
+            Shape::Cylinder { .. } => None,
+        }
+    }
+}
+
 /// Bounding box of a union of shapes (components beyond `dim` zero). `None` if `shapes` is
 /// empty.
 pub fn union_bounding_box(shapes: &[Shape], dim: usize) -> Option<([f64; 3], [f64; 3])> {

@@ -29,6 +29,28 @@ pub struct InitialState<const D: usize> {
     pub domain: Domain<D>,
 }
 
+/// A body's nominal volume (what its shapes say) against the volume its particles fill
+/// (`sum m / rho0`); per radian in RZ. See [`Scene::body_volumes`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodyVolume {
+    /// Body name.
+    pub name: String,
+    /// The shapes' volume, if the body is one shape with a closed form (a union of several
+    /// shapes may overlap: `None`).
+    pub nominal: Option<f64>,
+    /// `sum m_i / rho0` over the body's particles.
+    pub filled: f64,
+    /// `sum m_i`.
+    pub mass: f64,
+}
+
+impl BodyVolume {
+    /// `filled / nominal - 1`, if the nominal volume is known.
+    pub fn rel_diff(&self) -> Option<f64> {
+        self.nominal.map(|v| self.filled / v - 1.0)
+    }
+}
+
 /// The particles of a scene before they become `Particles<D>`.
 pub(super) struct Filled {
     x: Vec<[f64; 3]>,
@@ -375,6 +397,34 @@ impl Scene {
         Ok(())
     }
 
+    /// Nominal against filled volume and the mass of every body of a built initial state
+    /// (how honestly the lattice resolves the geometry; in RZ per radian).
+    pub fn body_volumes<const D: usize>(&self, init: &InitialState<D>) -> Vec<BodyVolume> {
+        let p = &init.particles;
+        self.bodies
+            .iter()
+            .enumerate()
+            .map(|(k, b)| {
+                let rho0 = self.materials[b.material].material.rho0;
+                let mass: f64 = (0..p.len())
+                    .filter(|&i| p.body[i] as usize == k)
+                    .map(|i| p.m[i])
+                    .sum();
+                let nominal = match b.shapes.as_slice() {
+                    [s] if self.geometry == Geometry::Axisymmetric => s.measure_rz(),
+                    [s] => Some(s.measure(self.dimension)),
+                    _ => None,
+                };
+                BodyVolume {
+                    name: b.name.clone(),
+                    nominal,
+                    filled: mass / rho0,
+                    mass,
+                }
+            })
+            .collect()
+    }
+
     /// Validate and fill the bodies: particles in body order, each body in lattice order
     /// (see [`crate::geometry`] for the anchoring); mass `rho0 * volume per lattice point`
     /// (in RZ per radian, `rho0 r` times the cell area),
@@ -508,6 +558,32 @@ shapes = [ {shape} ]
                 assert!((eta * v.sqrt() - 1.3 * 0.5).abs() < 1e-12);
             }
         }
+    }
+
+    /// The RZ Taylor bar at R0/dx = 8 fills its nominal volume exactly (the midpoint rule is
+    /// exact for the r weight); the 3D bar at R0/dx = 4 does not (40 layers for 40.5, and the
+    /// lattice disk's area), and the report says by how much.
+    #[test]
+    fn body_volumes_report_nominal_against_filled() {
+        let rz = Scene::from_toml_str(include_str!("../../../cases/taylor-anvil-rz.toml"), "rz").unwrap();
+        let init = rz.build::<2>().unwrap();
+        let v = &rz.body_volumes(&init)[0];
+        let nominal = 0.5 * 3.2e-3f64.powi(2) * 32.4e-3;
+        assert!((v.nominal.unwrap() - nominal).abs() < 1e-15 * nominal);
+        assert!(v.rel_diff().unwrap().abs() < 1e-12, "{:?}", v.rel_diff());
+        let d3 = Scene::from_toml_str(include_str!("../../../cases/taylor-anvil-3d.toml"), "3d").unwrap();
+        let init = d3.build::<3>().unwrap();
+        let v = &d3.body_volumes(&init)[0];
+        // 2080 particles of 0.8 mm cubes against pi R0^2 L0.
+        let nominal = std::f64::consts::PI * 3.2e-3f64.powi(2) * 32.4e-3;
+        assert!((v.nominal.unwrap() - nominal).abs() < 1e-12 * nominal);
+        let expected = 2080.0 * 0.8e-3f64.powi(3) / nominal - 1.0;
+        assert!(
+            (v.rel_diff().unwrap() - expected).abs() < 1e-9,
+            "{:?}",
+            v.rel_diff()
+        );
+        assert!(expected > 0.02, "{expected}");
     }
 
     #[test]

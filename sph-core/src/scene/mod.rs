@@ -45,7 +45,7 @@ use crate::solver::Geometry;
 pub use crate::solver::{ContactMode, EnergyUpdate, Viscosity};
 
 use build::FillCache;
-pub use build::InitialState;
+pub use build::{BodyVolume, InitialState};
 pub use schema::{
     Body, Discretisation, Group, GroupKind, Output, SceneDomain, SceneMaterial, SmoothingKind, TimeControl,
     VelocityField, Wall,

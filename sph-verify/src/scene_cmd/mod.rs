@@ -299,7 +299,7 @@ pub fn plan_text(path: &Path) -> Result<String, String> {
 }
 
 fn plan_dim<const D: usize>(scene: &Scene) -> Result<String, String> {
-    let (solver, _) = build_solver::<D>(scene, solver_config(scene)).map_err(|e| e.to_string())?;
+    let (solver, init) = build_solver::<D>(scene, solver_config(scene)).map_err(|e| e.to_string())?;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -320,6 +320,27 @@ fn plan_dim<const D: usize>(scene: &Scene) -> Result<String, String> {
         s,
         "registered per-particle fields (besides x, v, m, rho, g, ids and u):"
     );
+    let per = match scene.geometry {
+        sph_core::solver::Geometry::Axisymmetric => " per radian",
+        sph_core::solver::Geometry::Cartesian => "",
+    };
+    let _ = writeln!(
+        s,
+        "bodies: nominal volume (the shapes) against filled (sum m / rho0){per}:"
+    );
+    for b in scene.body_volumes(&init) {
+        let _ = writeln!(
+            s,
+            "  {}: nominal {}, filled {:.6e} ({}), mass {:.6e} kg",
+            b.name,
+            b.nominal
+                .map_or_else(|| "n/a (several shapes)".into(), |v| format!("{v:.6e}")),
+            b.filled,
+            b.rel_diff()
+                .map_or_else(|| "-".into(), |d| format!("{:+.2} %", 100.0 * d)),
+            b.mass
+        );
+    }
     let fields = solver.state.fields.describe();
     if fields.is_empty() {
         let _ = writeln!(s, "  (none)");
@@ -383,8 +404,23 @@ fn run_dim<const D: usize>(
             return Err(e);
         }
     };
-    let mut solver = match build_solver::<D>(scene, solver_config(scene)) {
-        Ok((s, _)) => s,
+    let (mut solver, bodies) = match build_solver::<D>(scene, solver_config(scene)) {
+        Ok((s, init)) => {
+            let bodies: Vec<serde_json::Value> = scene
+                .body_volumes(&init)
+                .iter()
+                .map(|b| {
+                    serde_json::json!({
+                        "name": b.name,
+                        "nominal_volume": b.nominal,
+                        "filled_volume": b.filled,
+                        "filled_rel_diff": b.rel_diff(),
+                        "mass": b.mass,
+                    })
+                })
+                .collect();
+            (s, bodies)
+        }
         Err(e) => {
             discard(results, frames);
             return Err(e.to_string());
@@ -562,6 +598,8 @@ fn run_dim<const D: usize>(
         "error": err,
         "energy_rel_err_max": if emax.is_finite() { serde_json::json!(emax) } else { serde_json::Value::Null },
         "plan": solver.plan_description(),
+        "geometry": format!("{:?}", scene.geometry).to_lowercase(),
+        "bodies": bodies,
         "restarted_from": restarted,
         "last_good_step": solver.last_good().map(|g| g.step),
         "last_good_time": solver.last_good().map(|g| g.t),
