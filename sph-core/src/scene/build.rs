@@ -565,13 +565,17 @@ shapes = [ {shape} ]
     /// lattice disk's area), and the report says by how much.
     #[test]
     fn body_volumes_report_nominal_against_filled() {
-        let rz = Scene::from_toml_str(include_str!("../../../cases/taylor-anvil-rz.toml"), "rz").unwrap();
+        let rz =
+            super::super::Scene::from_toml_str(include_str!("../../../cases/taylor-anvil-rz.toml"), "rz")
+                .unwrap();
         let init = rz.build::<2>().unwrap();
         let v = &rz.body_volumes(&init)[0];
         let nominal = 0.5 * 3.2e-3f64.powi(2) * 32.4e-3;
         assert!((v.nominal.unwrap() - nominal).abs() < 1e-15 * nominal);
         assert!(v.rel_diff().unwrap().abs() < 1e-12, "{:?}", v.rel_diff());
-        let d3 = Scene::from_toml_str(include_str!("../../../cases/taylor-anvil-3d.toml"), "3d").unwrap();
+        let d3 =
+            super::super::Scene::from_toml_str(include_str!("../../../cases/taylor-anvil-3d.toml"), "3d")
+                .unwrap();
         let init = d3.build::<3>().unwrap();
         let v = &d3.body_volumes(&init)[0];
         // 2080 particles of 0.8 mm cubes against pi R0^2 L0.
