@@ -32,7 +32,8 @@ use crate::linalg::{Mat, Vect};
 use crate::operator::CorrectedOperator;
 
 /// The hoop factors `k_n` (module docs): `-(sum_i V_i g_in)_r` for particles with
-/// `r_n < reach` (one support of the axis), clamped to `[0.5, 2] / r_n`, else `1 / r_n`.
+/// `r_n < reach` (one support of the axis), clamped to `[0.5, 2] / r_n`, else `1 / r_n`
+/// (0 for a particle at `r <= 0`, which the step's guard then reports).
 /// `s` and `f` are scratch arrays.
 pub fn hoop_factors<const D: usize>(
     op: &CorrectedOperator<D>,
@@ -54,7 +55,10 @@ pub fn hoop_factors<const D: usize>(
     k.resize(n, 0.0);
     k.par_iter_mut().enumerate().for_each(|(i, k)| {
         let r = x[i][0];
-        *k = if r < reach {
+        *k = if r.is_nan() || r <= 0.0 {
+            // Across the axis: no hoop term; the step's guard stops the run (CrossedAxis).
+            0.0
+        } else if r < reach {
             (-f[i][0] / vol[i]).clamp(0.5 / r, 2.0 / r)
         } else {
             1.0 / r

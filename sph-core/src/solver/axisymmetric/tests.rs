@@ -347,3 +347,35 @@ fn rz_hoop_rate_of_a_linear_radial_field_near_the_axis() {
     }
     assert!(first > 0.6 && first < 0.8, "first column {first}");
 }
+
+/// A particle driven across the axis stops the run with `CrossedAxis` naming it (no panic,
+/// no NaN first).
+#[test]
+fn rz_particle_crossing_the_axis_is_a_named_error() {
+    let mat = material::paper_steel_elastic();
+    let dx = 1e-3;
+    let p = cylinder(
+        6,
+        8,
+        dx,
+        &mat,
+        |_, _| mat.rho0,
+        |r, _| {
+            // The first column moves inwards at half a spacing per step.
+            Vect::<2>::new(if r < dx { -5e4 } else { 0.0 }, 0.0)
+        },
+    );
+    let mut s = solver(p, mat, Domain::open(), rz_config(SmoothingModel::ConstantScalar));
+    let mut err = None;
+    for _ in 0..200 {
+        if let Err(e) = s.step() {
+            err = Some(e);
+            break;
+        }
+    }
+    let e = err.expect("the run must stop");
+    assert!(
+        matches!(e.cause, crate::diagnostics::FailureCause::CrossedAxis(r) if r <= 0.0),
+        "{e}"
+    );
+}
