@@ -7,7 +7,7 @@
 //! `taylor_anvil` at the same dx are the cross-check.
 //!
 //! The check is a declarative study: [`plan`] lists the jobs per tier, [`run_job`] gives one
-//! typed [`Row`] per job, [`criteria`] judges the rows (required criteria decide the verdict,
+//! typed [`Row`] per job, `criteria` judges the rows (required criteria decide the verdict,
 //! findings are reported), and the report is generated from the rows.
 //!
 //! Scene `cases/taylor-anvil-rz.toml` (compiled in) with `dx = R0 / n`; at `n = 8, 16, 32, 64`
