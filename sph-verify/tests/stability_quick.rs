@@ -31,6 +31,9 @@ fn stability_quick_passes_and_matches_snapshot() {
     let m = |k: &str| common::metric(&r, k);
     assert_eq!(m("bad_inputs_panicked"), 0.0);
     assert!(m("bad_inputs_tried") >= 100.0);
+    assert_eq!(m("blowups_undetected"), 0.0, "{}", r.verdict);
+    assert!(m("blowups_tried") >= 10.0);
+    assert_eq!(m("restart_bit_identical"), 1.0, "{}", r.verdict);
     assert!(
         m("max_stable_cfl_fpm_tensor") >= 0.3,
         "fpm/tensor stable cfl {} below the default 0.3",
@@ -70,6 +73,8 @@ fn stability_quick_passes_and_matches_snapshot() {
             || k.contains("_stable_")
             || k.contains("fragments")
             || k.starts_with("bad_inputs")
+            || k.starts_with("blowups")
+            || k == "restart_bit_identical"
             || k.starts_with("degenerate")
             || k.starts_with("impact_runs")
         {

@@ -25,18 +25,28 @@
 //!    1D to 3D), each parsed, built and run a few steps under `catch_unwind`, timed against a
 //!    wall-time bound. Every error must name a field, the file or a step; no input may panic
 //!    or exceed the bound.
+//! 5. **Blow-ups** ([`blowups`]): deliberately unstable scenes (a fixed `dt` 10x and 2x the
+//!    stable step and 1e-7x it, `h_over_dx` 0.1 and 1000, velocities of +-1e30 m/s, a particle
+//!    with no neighbour at step 0; 1D and 2D), each run as `sph-verify scene` runs it: each must
+//!    end with an error (validation or a solver guard); `blowups_undetected` counts those that
+//!    complete, panic or hang.
+//! 6. **Restart** ([`restart`]): a small plastic impact checkpointed mid-run, restored into a
+//!    fresh solver and run to the end; `restart_bit_identical` is 1 if its final state is
+//!    bit-identical to the uninterrupted run's with 1 and 2 threads.
 //!
 //! Pass: no bad input panicked or hung, every returned error names a field, the file or a
-//! step, and every
+//! step, every
 //! degenerate case either continued with fallbacks counted or stopped with an error naming
-//! step/time/particle. The stability map (Courant numbers, survival at extreme loads) is
+//! step/time/particle, `blowups_undetected == 0` and `restart_bit_identical == 1`. The stability map (Courant numbers, survival at extreme loads) is
 //! reported, not required: a variant that does not survive a case is a finding.
 
 pub mod bad_inputs;
+pub mod blowups;
 pub mod common;
 pub mod contact;
 pub mod hypervelocity;
 pub mod incompressible;
+pub mod restart;
 pub mod shear;
 pub mod tension;
 
@@ -646,6 +656,116 @@ impl Check for Stability {
         }
         rep.table(t);
 
+        // Part 5.
+        let t_blow = Instant::now();
+        let blow = blowups::run_blowups();
+        walls.push(("blow-ups", t_blow.elapsed().as_secs_f64()));
+        let undetected = blow.iter().filter(|b| !b.ending.detected()).count();
+        rep.metric("blowups_tried", blow.len() as f64);
+        rep.metric("blowups_undetected", undetected as f64);
+        let _ = writeln!(
+            md,
+            "\n## Blow-ups\n\n{} deliberately unstable scenes, each run as `sph-verify scene` \
+             runs it (parse and validation, `build_solver` with the scene's configuration, \
+             `run_schedule` to the end time): each must be rejected at validation or stopped by \
+             a solver guard. {} completed, panicked or ran over {} s (undetected).\n",
+            blow.len(),
+            undetected,
+            blowups::WALL_BOUND_S
+        );
+        let rows: Vec<Vec<String>> = blow
+            .iter()
+            .map(|b| {
+                vec![
+                    format!("{}D", b.dim),
+                    b.what.clone(),
+                    b.steps.to_string(),
+                    fmt_num(b.wall),
+                    b.ending.text().replace('\n', " "),
+                    if b.ending.detected() { "yes" } else { "**no**" }.to_owned(),
+                ]
+            })
+            .collect();
+        md.push_str(&md_table(
+            &["dim", "unstable scene", "steps", "wall (s)", "ending", "detected"],
+            &rows,
+        ));
+        let mut t = Table::new(
+            "blowups",
+            &["dim", "scene", "steps", "wall_s", "ending", "detected"],
+        );
+        for b in &blow {
+            t.push(vec![
+                b.dim.into(),
+                b.what.clone().into(),
+                b.steps.into(),
+                b.wall.into(),
+                b.ending.text().replace('\n', " ").into(),
+                common::flag(b.ending.detected()).into(),
+            ]);
+        }
+        rep.table(t);
+
+        // Part 6.
+        let t_restart = Instant::now();
+        let restarts = restart::run_restart();
+        walls.push(("restart", t_restart.elapsed().as_secs_f64()));
+        let restart_ok = restarts.iter().all(restart::RestartRun::identical);
+        rep.metric("restart_bit_identical", common::flag(restart_ok));
+        let _ = writeln!(
+            md,
+            "\n## Restart\n\nA steel bar onto a steel plate at 800 m/s (2D, tensor smoothing, \
+             FPM, bulk viscosity), run to its end time; the same run checkpointed at the first \
+             step past half the end time (encoded and decoded, the scene's hash checked), \
+             restored into a fresh solver and run to the end. Every bit of the final state \
+             (positions, velocities, smoothing tensors, densities, internal energies, every \
+             registered field, time, step, diagnostics) compared.\n"
+        );
+        let rows: Vec<Vec<String>> = restarts
+            .iter()
+            .map(|r| {
+                vec![
+                    r.threads.to_string(),
+                    r.steps.to_string(),
+                    r.checkpoint_step.to_string(),
+                    r.checkpoint_bytes.to_string(),
+                    r.words.to_string(),
+                    r.differing.to_string(),
+                    r.error.clone().unwrap_or_else(|| {
+                        if r.identical() {
+                            "bit-identical"
+                        } else {
+                            "**differs**"
+                        }
+                        .into()
+                    }),
+                ]
+            })
+            .collect();
+        md.push_str(&md_table(
+            &[
+                "threads",
+                "steps",
+                "checkpoint at step",
+                "checkpoint bytes",
+                "64-bit words compared",
+                "differing",
+                "outcome",
+            ],
+            &rows,
+        ));
+        findings.push(format!(
+            "**Blow-ups and restart**: {} of {} deliberately unstable scenes caught with an \
+             error; a restarted run is {} the uninterrupted one (1 and 2 threads).",
+            blow.len() - undetected,
+            blow.len(),
+            if restart_ok {
+                "bit-identical to"
+            } else {
+                "NOT bit-identical to"
+            }
+        ));
+
         let wall_rows: Vec<Vec<String>> = walls
             .iter()
             .map(|(n, t)| vec![(*n).to_owned(), fmt_num(*t)])
@@ -688,7 +808,8 @@ impl Check for Stability {
         top.push('\n');
         rep.md(top + &md);
 
-        let pass = b.panicked == 0 && b.hung == 0 && b.unnamed == 0 && deg_ok;
+        let pass =
+            b.panicked == 0 && b.hung == 0 && b.unnamed == 0 && deg_ok && undetected == 0 && restart_ok;
         let fpm_tensor = cfl_rows
             .iter()
             .find(|r| r.correction == Correction::Fpm && r.smoothing == SmoothingModel::Tensor)
@@ -696,13 +817,21 @@ impl Check for Stability {
         let metric = |k: &str| rep.metrics.get(k).copied().unwrap_or(-1.0);
         let survived_word = |x: f64| if x == 1.0 { "survived" } else { "FAILED" };
         let verdict = format!(
-            "{} bad inputs, {} panics, {} hung; degenerate cases {}; max stable cfl fpm/tensor {} \
+            "{} bad inputs, {} panics, {} hung; degenerate cases {}; blow-ups undetected {} of \
+                 {}; restart {}; max stable cfl fpm/tensor {} \
                  (elastic-plastic {}); impact runs not surviving: {} of {} (6 km/s fpm/tensor: \
                  blocks {}, disk {}); rings fpm/tensor fragments {} ({} with hourglass control)",
             b.tried,
             b.panicked,
             b.hung,
             if deg_ok { "all handled" } else { "NOT all handled" },
+            undetected,
+            blow.len(),
+            if restart_ok {
+                "bit-identical"
+            } else {
+                "NOT bit-identical"
+            },
             fmt_num(fpm_tensor),
             fmt_num(metric("max_stable_cfl_fpm_tensor_plastic")),
             metric("impact_runs_failed"),
