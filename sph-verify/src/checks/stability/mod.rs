@@ -30,9 +30,10 @@
 //!    with no neighbour at step 0; 1D and 2D), each run as `sph-verify scene` runs it: each must
 //!    end with an error (validation or a solver guard); `blowups_undetected` counts those that
 //!    complete, panic or hang.
-//! 6. **Restart** ([`restart`]): a small plastic impact checkpointed mid-run, restored into a
-//!    fresh solver and run to the end; `restart_bit_identical` is 1 if its final state is
-//!    bit-identical to the uninterrupted run's with 1 and 2 threads.
+//! 6. **Restart** ([`restart`]): two small impacts (a linear and a Mie-Grueneisen EOS), each
+//!    checkpointed mid-run, restored into a fresh solver and run to the end;
+//!    `restart_bit_identical` is 1 if every final state is bit-identical to the uninterrupted
+//!    run's with 1 and 2 threads.
 //!
 //! Pass: no bad input panicked or hung, every returned error names a field, the file or a
 //! step, every
@@ -714,17 +715,19 @@ impl Check for Stability {
         rep.metric("restart_bit_identical", common::flag(restart_ok));
         let _ = writeln!(
             md,
-            "\n## Restart\n\nA steel bar onto a steel plate at 800 m/s (2D, tensor smoothing, \
-             FPM, bulk viscosity), run to its end time; the same run checkpointed at the first \
-             step past half the end time (encoded and decoded, the scene's hash checked), \
-             restored into a fresh solver and run to the end. Every bit of the final state \
-             (positions, velocities, smoothing tensors, densities, internal energies, every \
-             registered field, time, step, diagnostics) compared.\n"
+            "\n## Restart\n\nEach scene (tensor smoothing, FPM, bulk viscosity) run to its \
+             end time; the same run checkpointed at the first step past half the end time \
+             (encoded and decoded, the scene's hash checked), restored into a fresh solver and \
+             run to the end. Every bit of the final state (positions, velocities, smoothing \
+             tensors, densities, internal energies, every registered field, time, step, \
+             diagnostics) compared. `restart_bit_identical` is 1 only if every row is \
+             bit-identical.\n"
         );
         let rows: Vec<Vec<String>> = restarts
             .iter()
             .map(|r| {
                 vec![
+                    r.case.to_owned(),
                     r.threads.to_string(),
                     r.steps.to_string(),
                     r.checkpoint_step.to_string(),
@@ -744,6 +747,7 @@ impl Check for Stability {
             .collect();
         md.push_str(&md_table(
             &[
+                "scene",
                 "threads",
                 "steps",
                 "checkpoint at step",
@@ -756,14 +760,21 @@ impl Check for Stability {
         ));
         findings.push(format!(
             "**Blow-ups and restart**: {} of {} deliberately unstable scenes caught with an \
-             error; a restarted run is {} the uninterrupted one (1 and 2 threads).",
+             error; restarted runs bit-identical to the uninterrupted ones (1 and 2 threads): \
+             {}.",
             blow.len() - undetected,
             blow.len(),
-            if restart_ok {
-                "bit-identical to"
-            } else {
-                "NOT bit-identical to"
-            }
+            restart::CASES
+                .iter()
+                .map(|(case, _, _)| {
+                    let ok = restarts
+                        .iter()
+                        .filter(|r| r.case == *case)
+                        .all(restart::RestartRun::identical);
+                    format!("{case} {}", if ok { "yes" } else { "**NO**" })
+                })
+                .collect::<Vec<_>>()
+                .join("; ")
         ));
 
         let wall_rows: Vec<Vec<String>> = walls
