@@ -32,7 +32,7 @@ use crate::linalg::{Mat, Vect};
 /// The first bytes of a checkpoint file.
 pub const MAGIC: &[u8; 8] = b"SPHCKPT\0";
 /// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// Bytes before the payload: magic, version, payload length, payload hash.
 const PREAMBLE: usize = 8 + 4 + 8 + 8;
 
@@ -128,6 +128,9 @@ pub struct Checkpoint<const D: usize> {
     /// the previous positions and cannot be recomputed from the state.
     h_cur: Vec<f64>,
     h_half: Vec<f64>,
+    /// The internal energy the end-of-step forces were evaluated with (between the two
+    /// halves of the energy update; empty at step 0, where it is `u`).
+    u_forces: Vec<f64>,
     /// (package name, its `save_state` bytes), in plan order.
     packages: Vec<(String, Vec<u8>)>,
 }
@@ -241,7 +244,9 @@ impl<const D: usize> Checkpoint<D> {
             c.l_cur.len(),
             c.l_half.len(),
         ];
-        let hoop_ok = [c.h_cur.len(), c.h_half.len()].iter().all(|&l| l == 0 || l == n);
+        let hoop_ok = [c.h_cur.len(), c.h_half.len(), c.u_forces.len()]
+            .iter()
+            .all(|&l| l == 0 || l == n);
         if header.particles != n as u64 || lens.iter().any(|&l| l != n) || !hoop_ok {
             return Err(corrupt("per-particle arrays of different lengths".into()));
         }
@@ -318,6 +323,7 @@ impl<const D: usize> Solver<D> {
             l_half: self.l_half.clone(),
             h_cur: self.h_cur.clone(),
             h_half: self.h_half.clone(),
+            u_forces: self.u_forces.clone(),
             packages,
         })
     }
@@ -399,9 +405,20 @@ impl<const D: usize> Solver<D> {
             let (l0, h0) = (self.l_cur.clone(), self.h_cur.clone());
             self.compute_forces(&l0, &h0)
         } else {
+            // With the internal energy those forces saw (a u-dependent EOS, the sound speed
+            // of the viscosity and penalties), then back to the state's.
             let l = std::mem::take(&mut self.l_half);
             let h = std::mem::take(&mut self.h_half);
+            self.u_forces.clone_from(&c.u_forces);
+            let u = if c.u_forces.len() == n {
+                Some(std::mem::replace(&mut self.state.u, c.u_forces.clone()))
+            } else {
+                None
+            };
             let r = self.compute_forces(&l, &h);
+            if let Some(u) = u {
+                self.state.u = u;
+            }
             self.l_half = l;
             self.h_half = h;
             r

@@ -170,6 +170,9 @@ pub struct Solver<const D: usize> {
     h_tmp: Vec<f64>,
     /// `V_i sigma_tt,i` of the last force evaluation (RZ only).
     sv_hoop: Vec<f64>,
+    /// The internal energy the last force evaluation saw (the step evaluates the forces of
+    /// `x^{n+1}` between the two halves of the energy update, so a restart needs it).
+    u_forces: Vec<f64>,
     /// Hoop factors `k_i` (`1/r_i` away from the axis) at the current positions (RZ only),
     /// and scratch arrays for them.
     hoop_k: Vec<f64>,
@@ -260,6 +263,7 @@ impl<const D: usize> Solver<D> {
             h_half: Vec::new(),
             h_tmp: Vec::new(),
             sv_hoop: Vec::new(),
+            u_forces: Vec::new(),
             hoop_k: Vec::new(),
             hoop_scratch: (Vec::new(), Vec::new()),
             v_half: Vec::new(),
@@ -733,6 +737,7 @@ impl<const D: usize> Solver<D> {
             }
         }
         self.rebuild_operator();
+        self.u_forces.clone_from(&self.state.u);
         self.compute_forces(&l_half, &h_half)?;
 
         // Second half kick, with forces at x^{n+1}; L(v^{n+1/2}) and L(v^{n+1}) at x^{n+1}

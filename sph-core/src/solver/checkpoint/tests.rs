@@ -144,6 +144,12 @@ fn restart_is_bit_identical_to_the_uninterrupted_run() {
         ),
         ("rigid wall", on_wall()),
         ("rz rigid wall", rz_on_wall()),
+        // A pressure that depends on u: the end-of-step forces saw the internal energy
+        // between the two halves of the energy update (`Solver::u_forces`).
+        (
+            "mie-gruneisen",
+            impact("continuum", "").replace("preset = \"paper-steel\"", "preset = \"steel-mie-gruneisen\""),
+        ),
     ];
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new()
@@ -211,12 +217,12 @@ fn checkpoint_of_another_run_or_a_damaged_file_is_refused() {
     );
 
     let mut v2 = bytes.clone();
-    v2[8] = 2;
+    v2[8] = 99;
     let e = Checkpoint::<2>::from_bytes(&v2, None).unwrap_err();
     assert_eq!(
         e,
         CheckpointError::Version {
-            found: 2,
+            found: 99,
             expected: FORMAT_VERSION
         }
     );
