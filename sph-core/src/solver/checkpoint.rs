@@ -432,5 +432,44 @@ impl<const D: usize> Solver<D> {
     }
 }
 
+impl<const D: usize> Solver<D> {
+    /// Every bit of the state and of the diagnostics the next steps could differ in
+    /// (positions, velocities, smoothing tensors, densities, internal energies, ids, every
+    /// registered field, time, boundary work, energies and counters): what a restart's
+    /// bit-identity is judged on.
+    pub fn state_bits(&self) -> Result<Vec<u64>, String> {
+        let st = &self.state;
+        let p = &st.particles;
+        let mut b: Vec<u64> = Vec::new();
+        for i in 0..p.len() {
+            b.extend(
+                p.x[i]
+                    .iter()
+                    .chain(p.v[i].iter())
+                    .chain(p.g[i].iter())
+                    .map(|v| v.to_bits()),
+            );
+            b.extend([p.rho[i].to_bits(), st.u[i].to_bits(), p.id[i] as u64]);
+        }
+        for r in st.fields.to_records()? {
+            b.extend(r.bytes.iter().map(|&x| x as u64));
+        }
+        let d = self.diagnostics();
+        b.extend(
+            [
+                st.t,
+                st.boundary_work,
+                d.total,
+                d.hourglass_energy,
+                d.penalty_energy,
+                d.eps_p_max,
+            ]
+            .map(f64::to_bits),
+        );
+        b.extend([st.step, d.fallbacks_total, d.limited_total, d.isolated_events]);
+        Ok(b)
+    }
+}
+
 #[cfg(test)]
 mod tests;

@@ -124,38 +124,9 @@ impl RestartRun {
     }
 }
 
-/// Every bit of the state and of the diagnostics the next steps could differ in.
+/// The state fingerprint a restart is judged on (`Solver::state_bits`).
 fn bits<const D: usize>(s: &Solver<D>) -> Result<Vec<u64>, String> {
-    let st = &s.state;
-    let p = &st.particles;
-    let mut b: Vec<u64> = Vec::new();
-    for i in 0..p.len() {
-        b.extend(
-            p.x[i]
-                .iter()
-                .chain(p.v[i].iter())
-                .chain(p.g[i].iter())
-                .map(|v| v.to_bits()),
-        );
-        b.extend([p.rho[i].to_bits(), st.u[i].to_bits(), p.id[i] as u64]);
-    }
-    for r in st.fields.to_records()? {
-        b.extend(r.bytes.iter().map(|&x| x as u64));
-    }
-    let d = s.diagnostics();
-    b.extend(
-        [
-            st.t,
-            st.boundary_work,
-            d.total,
-            d.hourglass_energy,
-            d.penalty_energy,
-            d.eps_p_max,
-        ]
-        .map(f64::to_bits),
-    );
-    b.extend([st.step, d.fallbacks_total, d.limited_total, d.isolated_events]);
-    Ok(b)
+    s.state_bits()
 }
 
 fn solver<const D: usize>(scene: &Scene) -> Result<Solver<D>, String> {
