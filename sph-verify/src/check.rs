@@ -365,6 +365,10 @@ pub struct CheckReport {
     pub tier: Tier,
     /// Whether the check passed its acceptance criteria.
     pub pass: bool,
+    /// True if the verdict at this tier is a smoke test: it judges only that the runs complete
+    /// and conserve energy, not the physical targets (which need the resolution of a higher
+    /// tier). Shown as `SMOKE`, never as `PASS`, in report.md and the index.
+    pub smoke: bool,
     /// One line summarising the result (numbers included).
     pub verdict: String,
     /// Headline metrics (written to metrics.json; snapshot these with insta).
@@ -393,6 +397,12 @@ impl CheckReport {
             tier,
             ..Default::default()
         }
+    }
+
+    /// Mark the verdict as a smoke test ([`CheckReport::smoke`]).
+    pub fn smoke_test(&mut self) -> &mut Self {
+        self.smoke = true;
+        self
     }
 
     /// Set the pass flag and the one-line verdict.

@@ -382,7 +382,18 @@ fn cmd_run(
     let index = write_index(out_root, &entries)
         .map_err(|e| CliError::Failed(format!("cannot write the index in {}: {e}", out_root.display())))?;
     let n_pass = ran.iter().filter(|e| e.status.is_pass()).count();
-    let _ = writeln!(out, "{n_pass}/{} passed; index: {}", ran.len(), index.display());
+    let n_smoke = ran.iter().filter(|e| e.status == Status::Smoke).count();
+    let smoke = if n_smoke > 0 {
+        format!(" ({n_smoke} of them smoke tests only)")
+    } else {
+        String::new()
+    };
+    let _ = writeln!(
+        out,
+        "{n_pass}/{} passed{smoke}; index: {}",
+        ran.len(),
+        index.display()
+    );
     Ok(n_pass == ran.len())
 }
 

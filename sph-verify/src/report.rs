@@ -77,6 +77,9 @@ pub struct MetricsFile {
     pub metrics: BTreeMap<String, f64>,
     /// Whether it passed.
     pub pass: bool,
+    /// True if the verdict is a smoke test only ([`CheckReport::smoke`]); absent = false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub smoke: bool,
     /// The tier it ran at.
     pub tier: Tier,
 }
@@ -101,6 +104,7 @@ pub fn metrics_json(report: &CheckReport) -> String {
             .map(|(k, v)| (k.clone(), *v))
             .collect(),
         pass: report.pass,
+        smoke: report.smoke,
         tier: report.tier,
     };
     // Serialising finite f64s, strings and bools cannot fail.
@@ -119,7 +123,7 @@ pub fn render_report_md(report: &CheckReport, generated: &str, warnings: &[Strin
     md.push_str(&format!("- **Tier:** {}\n", report.tier));
     md.push_str(&format!(
         "- **Result:** {}\n",
-        if report.pass { "PASS" } else { "FAIL" }
+        Status::of(report.pass, report.smoke).describe()
     ));
     md.push_str(&format!("- **Verdict:** {}\n", report.verdict));
     if let Some(t) = report.wall_seconds {
@@ -315,6 +319,9 @@ fn fill_report_dir(dir: &Path, report: &CheckReport) -> io::Result<()> {
 pub enum Status {
     /// A report with `pass = true`.
     Pass,
+    /// A report with `pass = true` whose verdict is a smoke test only
+    /// ([`CheckReport::smoke`]).
+    Smoke,
     /// A report with `pass = false`.
     Fail,
     /// No report: the check returned an error (or its report could not be written).
@@ -322,17 +329,38 @@ pub enum Status {
 }
 
 impl Status {
-    /// `PASS`, `FAIL` or `FAILED` (error).
+    /// The status of a report: `Smoke` for a passed smoke test, else `Pass` or `Fail` (a
+    /// failed smoke test is a failure).
+    pub fn of(pass: bool, smoke: bool) -> Self {
+        match (pass, smoke) {
+            (true, false) => Status::Pass,
+            (true, true) => Status::Smoke,
+            (false, _) => Status::Fail,
+        }
+    }
+
+    /// The label with what it means, for the `Result` line of report.md.
+    pub fn describe(&self) -> String {
+        match self {
+            Status::Smoke => "SMOKE (a smoke test at this tier: the runs complete and conserve \
+                              energy; the physical targets are judged at a higher tier)"
+                .to_owned(),
+            s => s.label().to_owned(),
+        }
+    }
+
+    /// `PASS`, `SMOKE`, `FAIL` or `FAILED` (error).
     pub fn label(&self) -> &'static str {
         match self {
             Status::Pass => "PASS",
+            Status::Smoke => "SMOKE",
             Status::Fail => "FAIL",
             Status::Error(_) => "FAILED",
         }
     }
-    /// Only `Pass` is ok.
+    /// `Pass` and a passed smoke test are ok (the exit code is 0).
     pub fn is_pass(&self) -> bool {
-        matches!(self, Status::Pass)
+        matches!(self, Status::Pass | Status::Smoke)
     }
 }
 
@@ -364,7 +392,7 @@ impl IndexEntry {
         IndexEntry {
             check: r.check,
             tier: r.tier,
-            status: if r.pass { Status::Pass } else { Status::Fail },
+            status: Status::of(r.pass, r.smoke),
             verdict: r.verdict,
             wall_seconds: r.wall_seconds,
             date: utc_now_string(),
@@ -410,7 +438,7 @@ pub fn read_index_entry(out_root: &Path, check: &str) -> Option<IndexEntry> {
     Some(IndexEntry {
         check: m.check,
         tier: m.tier,
-        status: if m.pass { Status::Pass } else { Status::Fail },
+        status: Status::of(m.pass, m.smoke),
         verdict: report_md_field(&md, "Verdict").unwrap_or_else(|| "(unknown)".into()),
         wall_seconds,
         date: report_md_field(&md, "Generated").unwrap_or_else(|| "(unknown)".into()),
@@ -493,6 +521,7 @@ pub fn render_index_md(
     };
     let count = |f: &dyn Fn(&Status) -> bool| entries.iter().filter(|e| f(&e.status)).count();
     let n_pass = count(&|s| matches!(s, Status::Pass));
+    let n_smoke = count(&|s| matches!(s, Status::Smoke));
     let n_fail = count(&|s| matches!(s, Status::Fail));
     let n_err = count(&|s| matches!(s, Status::Error(_)));
     let wall: f64 = entries
@@ -503,7 +532,8 @@ pub fn render_index_md(
     md.push_str(&format!("- **Generated:** {generated}\n"));
     md.push_str(&format!("- **Tier:** {tiers}\n"));
     md.push_str(&format!(
-        "- **Result:** {n_pass} PASS, {n_fail} FAIL, {n_err} FAILED (error) of {}\n",
+        "- **Result:** {n_pass} PASS, {n_smoke} SMOKE (smoke test passed, targets not judged \
+         at this tier), {n_fail} FAIL, {n_err} FAILED (error) of {}\n",
         entries.len()
     ));
     md.push_str(&format!(
@@ -801,6 +831,26 @@ mod tests {
         assert_eq!(e.verdict, "second");
         assert_eq!(e.status, Status::Pass);
         assert_eq!(e.tier, Tier::Full);
+        fs::remove_dir_all(&root).unwrap();
+    }
+
+    #[test]
+    fn smoke_test_is_shown_as_smoke_never_as_pass() {
+        let root = unique_temp_dir("report-smoke").unwrap();
+        let mut r = CheckReport::new("dummy", Tier::Quick);
+        r.verdict(true, "smoke test: runs complete").smoke_test();
+        write_report(&root, &r).unwrap();
+        let md = fs::read_to_string(root.join("dummy/report.md")).unwrap();
+        assert!(md.contains("- **Result:** SMOKE"), "{md}");
+        assert!(!md.contains("- **Result:** PASS"));
+        let e = read_index_entry(&root, "dummy").unwrap();
+        assert_eq!(e.status, Status::Smoke);
+        assert!(e.status.is_pass(), "a passed smoke test does not fail the run");
+        let index = render_index_md(&root, &[e], "now", &machine_info());
+        assert!(index.contains("0 PASS, 1 SMOKE"), "{index}");
+        assert!(index.contains("**SMOKE**"));
+        // A failed smoke test is a failure.
+        assert_eq!(Status::of(false, true), Status::Fail);
         fs::remove_dir_all(&root).unwrap();
     }
 }

@@ -1700,6 +1700,11 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
         base
     };
     rep.verdict(pass, verdict);
+    if tier != Tier::Full {
+        // Below the full tier the verdict rests on completion and the energy budget only; the
+        // geometry metrics are too coarse to judge (issue: convergence rule pending).
+        rep.smoke_test();
+    }
     Ok(rep)
 }
 

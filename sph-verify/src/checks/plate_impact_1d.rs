@@ -1277,24 +1277,30 @@ fn build_report(
     let worst_speed = worst(&|n| n.contains("speed"), false);
     let worst_plateau = worst(&|n| !n.contains("speed"), true);
     let head = finest_runs[hi].map(|r| r.err).unwrap_or_default();
+    let head_judged = finest_runs[hi].is_some_and(|r| r.hel_judged());
+    // The HEL plateau values are named "not judged" when the plateau is unresolved, so that no
+    // number beside the verdict exceeds a tolerance the verdict claims to apply.
+    let plateau = format!(
+        "plateau stress {}, compression {}, velocity {}",
+        pct(head.plateau_stress()),
+        pct(head.plateau_density()),
+        pct(head.plateau_velocity())
+    );
+    let head_plateau = if head_judged {
+        plateau
+    } else {
+        format!("HEL plateau unresolved at this N, not judged ({plateau})")
+    };
     rep.verdict(
         pass,
         format!(
             "{}: paper steel at 800 m/s, N = {}/plate: precursor speed {}, plastic wave {}, \
-             plateau stress {}, compression {}, velocity {} (HEL {}judged); all cases: speeds \
-             within {}, judged plateaus within {} (tolerance {} each){}{}",
+             {head_plateau}; all cases: speeds within {}, judged plateaus within {} (tolerance \
+             {} each){}{}",
             if pass { "PASS" } else { "FAIL" },
             plan.finest(hi),
             pct(head.precursor_speed.map(f64::abs)),
             pct(head.plastic_speed.map(f64::abs)),
-            pct(head.plateau_stress()),
-            pct(head.plateau_density()),
-            pct(head.plateau_velocity()),
-            if finest_runs[hi].is_some_and(|r| r.hel_judged()) {
-                ""
-            } else {
-                "not "
-            },
             pct(Some(worst_speed)),
             pct(Some(worst_plateau)),
             pct(Some(SPEED_TOL)),

@@ -1160,6 +1160,9 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
         }
     );
     rep.verdict(pass, verdict);
+    if !validation_needed {
+        rep.smoke_test();
+    }
     Ok(rep)
 }
 

@@ -489,6 +489,9 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckReport {
         (true, false) => format!("not met: {}; {headline}", unmet.join(", ")),
     };
     rep.verdict(pass, verdict);
+    if !plan.validate {
+        rep.smoke_test();
+    }
     for m in &models {
         let name = m.smoothing.name().replace('-', "_");
         for (q, r) in [("length", m.length), ("radius", m.radius)] {
@@ -807,5 +810,6 @@ mod tests {
         let rep = report(Tier::Quick, &p, &runs);
         assert!(rep.pass, "{}", rep.verdict);
         assert!(rep.verdict.starts_with("smoke test"), "{}", rep.verdict);
+        assert!(rep.smoke, "the quick tier is marked a smoke test");
     }
 }

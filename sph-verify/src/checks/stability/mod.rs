@@ -36,10 +36,13 @@
 //!    run's with 1 and 2 threads.
 //!
 //! Pass: no bad input panicked or hung, every returned error names a field, the file or a
-//! step, every
-//! degenerate case either continued with fallbacks counted or stopped with an error naming
-//! step/time/particle, `blowups_undetected == 0` and `restart_bit_identical == 1`. The stability map (Courant numbers, survival at extreme loads) is
-//! reported, not required: a variant that does not survive a case is a finding.
+//! step, every degenerate case either continued with fallbacks counted or stopped with an
+//! error naming step/time/particle, `blowups_undetected == 0`, `restart_bit_identical == 1`,
+//! and the stability map's outcomes for the method under test (fpm correction, tensor
+//! smoothing), as required criteria ([`map_criteria`]): every fpm/tensor run of the map
+//! survives (impacts, disks, bar, rings, contact), and the default Courant number (0.3) is at
+//! most half the largest stable one, elastic and elastic-plastic. A baseline variant (other
+//! corrections, scalar smoothing) that does not survive a case is a finding.
 
 pub mod bad_inputs;
 pub mod blowups;
@@ -62,6 +65,7 @@ use sph_core::{Domain, Mat, Particles, SmoothingModel, Vect};
 
 use crate::check::{Check, CheckContext, CheckError, CheckReport, Table, Tier};
 use crate::report::{fmt_num, md_table};
+use crate::study::{all_required_met, criteria_table, Criterion};
 
 /// The check.
 pub struct Stability;
@@ -819,17 +823,39 @@ impl Check for Stability {
         top.push('\n');
         rep.md(top + &md);
 
-        let pass =
-            b.panicked == 0 && b.hung == 0 && b.unnamed == 0 && deg_ok && undetected == 0 && restart_ok;
+        let map = map_criteria(&rep.metrics);
+        let map_ok = all_required_met(&map);
+        for c in &map {
+            if let Some(v) = c.value {
+                rep.metric(c.name.clone(), v);
+            }
+        }
+        rep.md(format!(
+            "\n## Required outcomes of the stability map\n\nThe method under test is fpm with \
+             tensor smoothing.\n\n{}",
+            criteria_table(&map)
+        ));
+        let pass = b.panicked == 0
+            && b.hung == 0
+            && b.unnamed == 0
+            && deg_ok
+            && undetected == 0
+            && restart_ok
+            && map_ok;
         let fpm_tensor = cfl_rows
             .iter()
             .find(|r| r.correction == Correction::Fpm && r.smoothing == SmoothingModel::Tensor)
             .map_or(0.0, |r| r.max_stable);
         let metric = |k: &str| rep.metrics.get(k).copied().unwrap_or(-1.0);
         let survived_word = |x: f64| if x == 1.0 { "survived" } else { "FAILED" };
+        let lost = map
+            .iter()
+            .find(|c| c.name == "map_method_runs_lost")
+            .and_then(|c| c.value)
+            .unwrap_or(f64::NAN);
         let verdict = format!(
             "{} bad inputs, {} panics, {} hung; degenerate cases {}; blow-ups undetected {} of \
-                 {}; restart {}; max stable cfl fpm/tensor {} \
+                 {}; restart {}; fpm/tensor map runs lost {} (required 0); max stable cfl fpm/tensor {} \
                  (elastic-plastic {}); impact runs not surviving: {} of {} (6 km/s fpm/tensor: \
                  blocks {}, disk {}); rings fpm/tensor fragments {} ({} with hourglass control)",
             b.tried,
@@ -843,6 +869,7 @@ impl Check for Stability {
             } else {
                 "NOT bit-identical"
             },
+            fmt_num(lost),
             fmt_num(fpm_tensor),
             fmt_num(metric("max_stable_cfl_fpm_tensor_plastic")),
             metric("impact_runs_failed"),
@@ -854,5 +881,90 @@ impl Check for Stability {
         );
         rep.verdict(pass, verdict);
         Ok(rep)
+    }
+}
+
+/// The required outcomes of the stability map for the method under test (fpm, tensor), from
+/// the map's metrics: `map_method_runs_lost`, the number of `*survived*fpm_tensor*` runs that
+/// did not survive (required 0; a map with no such run is "not measured" and fails), and
+/// `map_cfl_margin[_plastic]`, the default Courant number over the largest stable one
+/// (required <= 0.5, a safety factor of two).
+pub fn map_criteria(metrics: &std::collections::BTreeMap<String, f64>) -> Vec<Criterion> {
+    let survival: Vec<f64> = metrics
+        .iter()
+        .filter(|(k, _)| k.contains("survived") && k.contains("fpm_tensor"))
+        .map(|(_, v)| *v)
+        .collect();
+    let lost = (!survival.is_empty()).then(|| survival.iter().filter(|&&v| v != 1.0).count() as f64);
+    let default_cfl = SolverConfig::default().cfl;
+    let margin = |k: &str| metrics.get(k).filter(|v| **v > 0.0).map(|v| default_cfl / v);
+    vec![
+        Criterion::required(
+            "map_method_runs_lost",
+            format!(
+                "fpm/tensor runs of the map (impacts, disks, bar, rings, contact; {} runs) that \
+                 stopped on a guard",
+                survival.len()
+            ),
+            lost,
+            0.0,
+        ),
+        Criterion::required(
+            "map_cfl_margin",
+            format!("default cfl {default_cfl} over the largest stable cfl, fpm/tensor, elastic"),
+            margin("max_stable_cfl_fpm_tensor"),
+            0.5,
+        ),
+        Criterion::required(
+            "map_cfl_margin_plastic",
+            format!(
+                "default cfl {default_cfl} over the largest stable cfl, fpm/tensor, \
+                 elastic-plastic"
+            ),
+            margin("max_stable_cfl_fpm_tensor_plastic"),
+            0.5,
+        ),
+    ]
+}
+
+#[cfg(test)]
+mod map_criteria_tests {
+    use super::*;
+    use std::collections::BTreeMap;
+
+    fn metrics(pairs: &[(&str, f64)]) -> BTreeMap<String, f64> {
+        pairs.iter().map(|(k, v)| ((*k).to_owned(), *v)).collect()
+    }
+
+    #[test]
+    fn a_lost_method_run_fails_the_map_and_a_lost_baseline_does_not() {
+        let ok = metrics(&[
+            ("v6000_survived_fpm_tensor", 1.0),
+            ("disk_v6000_survived_fpm_scalar", 0.0),
+            ("max_stable_cfl_fpm_tensor", 1.08),
+            ("max_stable_cfl_fpm_tensor_plastic", 1.17),
+        ]);
+        assert!(all_required_met(&map_criteria(&ok)));
+        let mut lost = ok.clone();
+        lost.insert("rings_survived_fpm_tensor_hg".into(), 0.0);
+        let c = map_criteria(&lost);
+        assert!(!all_required_met(&c));
+        assert_eq!(c[0].value, Some(1.0));
+    }
+
+    #[test]
+    fn a_stable_limit_below_twice_the_default_cfl_fails() {
+        let m = metrics(&[
+            ("v200_survived_fpm_tensor", 1.0),
+            ("max_stable_cfl_fpm_tensor", 0.5),
+            ("max_stable_cfl_fpm_tensor_plastic", 1.2),
+        ]);
+        assert!(!all_required_met(&map_criteria(&m)));
+        // No survival runs at all: not measured, so not met.
+        let none = metrics(&[
+            ("max_stable_cfl_fpm_tensor", 1.0),
+            ("max_stable_cfl_fpm_tensor_plastic", 1.0),
+        ]);
+        assert!(!all_required_met(&map_criteria(&none)));
     }
 }
