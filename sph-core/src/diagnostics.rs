@@ -241,6 +241,15 @@ impl EnergyNorm {
         (d.total - d0.total).abs() / self.scale(d0)
     }
 
+    /// The normalisation in words, for reports.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::InitialKinetic => "over the initial kinetic energy",
+            Self::InitialKineticInternal => "over the initial kinetic plus |internal| energy",
+            Self::InitialTotal => "over the initial total energy",
+        }
+    }
+
     /// The formula, for reports.
     pub fn formula(self) -> &'static str {
         match self {

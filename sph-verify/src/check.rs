@@ -369,6 +369,9 @@ pub struct CheckReport {
     /// and conserve energy, not the physical targets (which need the resolution of a higher
     /// tier). Shown as `SMOKE`, never as `PASS`, in report.md and the index.
     pub smoke: bool,
+    /// How the energy-budget errors of this report are normalised (shown in report.md's
+    /// header), if it has any.
+    pub energy_norm: Option<sph_core::diagnostics::EnergyNorm>,
     /// One line summarising the result (numbers included).
     pub verdict: String,
     /// Headline metrics (written to metrics.json; snapshot these with insta).
@@ -402,6 +405,13 @@ impl CheckReport {
     /// Mark the verdict as a smoke test ([`CheckReport::smoke`]).
     pub fn smoke_test(&mut self) -> &mut Self {
         self.smoke = true;
+        self
+    }
+
+    /// Name the normalisation of the report's energy-budget errors
+    /// ([`CheckReport::energy_norm`]).
+    pub fn energy_norm(&mut self, norm: sph_core::diagnostics::EnergyNorm) -> &mut Self {
+        self.energy_norm = Some(norm);
         self
     }
 

@@ -126,6 +126,13 @@ pub fn render_report_md(report: &CheckReport, generated: &str, warnings: &[Strin
         Status::of(report.pass, report.smoke).describe()
     ));
     md.push_str(&format!("- **Verdict:** {}\n", report.verdict));
+    if let Some(n) = report.energy_norm {
+        md.push_str(&format!(
+            "- **Energy error:** `{}` ({})\n",
+            n.formula(),
+            n.describe()
+        ));
+    }
     if let Some(t) = report.wall_seconds {
         md.push_str(&format!("- **Wall time:** {}\n", fmt_seconds(t)));
     }
@@ -839,10 +846,15 @@ mod tests {
         let root = unique_temp_dir("report-smoke").unwrap();
         let mut r = CheckReport::new("dummy", Tier::Quick);
         r.verdict(true, "smoke test: runs complete").smoke_test();
+        r.energy_norm(sph_core::diagnostics::EnergyNorm::InitialKinetic);
         write_report(&root, &r).unwrap();
         let md = fs::read_to_string(root.join("dummy/report.md")).unwrap();
         assert!(md.contains("- **Result:** SMOKE"), "{md}");
         assert!(!md.contains("- **Result:** PASS"));
+        assert!(
+            md.contains("- **Energy error:** `|E - E0| / K0`"),
+            "the report names its energy norm"
+        );
         let e = read_index_entry(&root, "dummy").unwrap();
         assert_eq!(e.status, Status::Smoke);
         assert!(e.status.is_pass(), "a passed smoke test does not fail the run");

@@ -1066,6 +1066,7 @@ fn build_report(
     drift: &[DriftRow],
 ) -> Result<CheckReport, CheckError> {
     let mut rep = CheckReport::new("energy", tier);
+    rep.energy_norm(sph_core::diagnostics::EnergyNorm::InitialKineticInternal);
 
     for t in tables(ident, runs, drift) {
         rep.table(t);

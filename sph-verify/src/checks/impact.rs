@@ -694,6 +694,7 @@ fn run_list(runs: &[&Outcome]) -> String {
 
 fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport, CheckError> {
     let mut rep = CheckReport::new("impact", tier);
+    rep.energy_norm(sph_core::diagnostics::EnergyNorm::InitialKinetic);
     let speeds = [speed_800(), speed_200()];
     let failed: Vec<&Outcome> = runs.iter().filter(|r| r.error.is_some()).collect();
     let e_max = runs.iter().map(Outcome::energy_err_max).fold(0.0, f64::max);

@@ -1182,6 +1182,7 @@ fn build_report(
     elapsed: f64,
 ) -> Result<CheckReport, CheckError> {
     let mut rep = CheckReport::new("plate_impact_1d", tier);
+    rep.energy_norm(sph_core::diagnostics::EnergyNorm::InitialKinetic);
     let hi = cases.iter().position(|c| *c == HEADLINE).unwrap_or(0);
     let mut failures: Vec<String> = Vec::new();
     let mut not_judged: Vec<String> = Vec::new();

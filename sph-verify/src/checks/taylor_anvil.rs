@@ -365,6 +365,7 @@ fn rel(x_mm: f64, r: f64) -> f64 {
 
 fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<CheckReport, CheckError> {
     let mut rep = CheckReport::new("taylor_anvil", tier);
+    rep.energy_norm(sph_core::diagnostics::EnergyNorm::InitialKinetic);
     let mut md = String::new();
     let c_l = {
         let k: f64 = 117e9 / (3.0 * (1.0 - 2.0 * 0.35));

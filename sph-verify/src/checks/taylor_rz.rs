@@ -447,6 +447,7 @@ impl Check for TaylorRz {
 
 fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckReport {
     let mut rep = CheckReport::new("taylor_rz", tier);
+    rep.energy_norm(sph_core::diagnostics::EnergyNorm::InitialKinetic);
     let models = model_results(plan, runs);
     let crit = criteria(plan, runs, &models);
     for c in &crit {

@@ -973,6 +973,7 @@ fn build_report(tier: Tier, study: Study) -> Result<CheckReport, CheckError> {
     use Smooth::*;
     use Solid::*;
     let mut rep = CheckReport::new("wave_speed", tier);
+    rep.energy_norm(sph_core::diagnostics::EnergyNorm::InitialTotal);
     let fpm = Correction::Fpm.name();
     let go = Correction::GradientOnly.name();
     let plain = Correction::None.name();

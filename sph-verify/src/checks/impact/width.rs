@@ -162,6 +162,7 @@ fn changes(r: &Outcome, reference: &Outcome, name: &str, fig_t: f64) -> (Option<
 
 fn build_report(tier: Tier, plan: &[Sequence], runs: &[Outcome]) -> Result<CheckReport, CheckError> {
     let mut rep = CheckReport::new("impact_width", tier);
+    rep.energy_norm(sph_core::diagnostics::EnergyNorm::InitialKinetic);
     let speed = speed_200();
     let fig_t = speed.fig_t;
     let mut md = String::new();

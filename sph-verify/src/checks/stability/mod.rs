@@ -395,6 +395,7 @@ impl Check for Stability {
     fn run(&self, ctx: &CheckContext) -> Result<CheckReport, CheckError> {
         let plan = plan(ctx.tier);
         let mut rep = CheckReport::new(self.name(), ctx.tier);
+        rep.energy_norm(EnergyNorm::InitialKinetic);
         let mut md = String::new();
 
         let t_start = Instant::now();
