@@ -24,6 +24,7 @@ pub mod kernel;
 pub mod linalg;
 pub mod linear_stability;
 pub mod material;
+pub mod measure;
 pub mod neighbours;
 pub mod operator;
 pub mod output;

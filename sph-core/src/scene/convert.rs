@@ -389,6 +389,14 @@ impl Ctx<'_> {
             bodies,
             groups,
             walls,
+            probes: raw
+                .probes
+                .into_iter()
+                .map(|p| Probe {
+                    name: p.name,
+                    point: p.point,
+                })
+                .collect(),
             output,
             source: self.source.to_string(),
             fill_cache: FillCache::default(),

@@ -47,8 +47,8 @@ pub use crate::solver::{ContactMode, EnergyUpdate, Viscosity};
 use build::FillCache;
 pub use build::{BodyVolume, InitialState};
 pub use schema::{
-    Body, Discretisation, Group, GroupKind, Output, SceneDomain, SceneMaterial, SmoothingKind, TimeControl,
-    VelocityField, Wall,
+    Body, Discretisation, Group, GroupKind, Output, Probe, SceneDomain, SceneMaterial, SmoothingKind,
+    TimeControl, VelocityField, Wall,
 };
 
 use convert::Ctx;
@@ -118,6 +118,8 @@ pub struct Scene {
     pub groups: Vec<Group>,
     /// `[[walls]]`: rigid frictionless walls.
     pub walls: Vec<Wall>,
+    /// `[[probes]]`: material points whose history is written at every output.
+    pub probes: Vec<Probe>,
     /// `[output]`.
     pub output: Output,
     /// File name (or source name) for messages.

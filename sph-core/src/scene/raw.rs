@@ -28,6 +28,8 @@ pub(super) struct RawFile {
     pub(super) groups: Vec<RawGroup>,
     #[serde(default)]
     pub(super) walls: Vec<RawWall>,
+    #[serde(default)]
+    pub(super) probes: Vec<RawProbe>,
     pub(super) output: Option<RawOutput>,
 }
 
@@ -175,6 +177,13 @@ pub(super) struct RawGroup {
 pub(super) struct RawWall {
     pub(super) point: Vec<f64>,
     pub(super) normal: Vec<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawProbe {
+    pub(super) name: String,
+    pub(super) point: Vec<f64>,
 }
 
 #[derive(Deserialize)]

@@ -213,6 +213,17 @@ pub struct Wall {
     pub normal: Vec<f64>,
 }
 
+/// A `[[probes]]` entry: a material point whose particle's history `sph-verify scene` writes
+/// to `probes.csv` at every output (`sph_core::measure`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Probe {
+    /// `name`: the probe's label in `probes.csv` (unique, letters, digits, `-` and `_`).
+    pub name: String,
+    /// `point`: a point of the initial configuration; the probe follows the particle whose
+    /// initial position is nearest to it.
+    pub point: Vec<f64>,
+}
+
 /// `[output]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Output {

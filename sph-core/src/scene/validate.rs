@@ -384,6 +384,26 @@ impl Scene {
             }
         }
 
+        for (i, pr) in self.probes.iter().enumerate() {
+            let p = format!("probes[{i}]");
+            let ok_name = !pr.name.is_empty()
+                && pr.name.len() <= 64
+                && pr
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+            if !ok_name {
+                return Err(e(
+                    &format!("{p}.name"),
+                    format!("{:?}: 1 to 64 letters, digits, '-' or '_'", pr.name),
+                ));
+            }
+            if self.probes[..i].iter().any(|q| q.name == pr.name) {
+                return Err(e(&format!("{p}.name"), format!("{:?} is used twice", pr.name)));
+            }
+            vector(&pr.point, dim).map_err(|r| e(&format!("{p}.point"), r))?;
+        }
+
         if self.output.directory.as_os_str().is_empty() {
             return Err(e("output.directory", "must not be empty".into()));
         }

@@ -3,6 +3,9 @@
 //!
 //! Writes `DIR/<scene>/timeseries.csv` (diagnostics at `t = 0` and at every output time,
 //! appended and flushed at each one, so a run stopped early keeps its series so far),
+//! `bodies.csv` (per body and output: extents, radii, centre-of-mass velocity and the wall or
+//! contact force along the impact axis, `sph_core::measure`), `probes.csv` (one row per
+//! `[[probes]]` entry and output: the history of the particle nearest its point),
 //! `DIR/<scene>/metrics.json` (final diagnostics, the largest relative energy error, run time,
 //! and whether the run completed or was interrupted) and, when the scene asks for it,
 //! ParaView frames (`frame_NNNNN.vtu` and `series.pvd`, rewritten after every frame) under
@@ -40,6 +43,10 @@ use std::time::Instant;
 
 use sph_core::diagnostics::Diagnostics;
 use sph_core::diagnostics::EnergyNorm;
+use sph_core::measure::{
+    bodies_csv_row, body_measures, nearest_particle, probes_csv_header, probes_csv_rows, BodyAxes,
+    ProbeParticle, BODIES_CSV_HEADER,
+};
 use sph_core::output::{write_vtu_file, FrameOptions, InitialPositions};
 use sph_core::run::{build_solver, run_schedule, solver_config, Stopped};
 use sph_core::scene::Scene;
@@ -223,15 +230,20 @@ fn last_good_csv<const D: usize>(st: &State<D>) -> String {
     s
 }
 
-/// `timeseries.csv`, one row per output, flushed as it is written.
+/// A CSV series (`timeseries.csv`, `bodies.csv`, `probes.csv`), rows appended and flushed
+/// as they are written.
 struct TimeSeries {
     file: BufWriter<fs::File>,
 }
 
 impl TimeSeries {
     fn create(path: &Path) -> std::io::Result<Self> {
+        Self::with_header(path, TIMESERIES_HEADER)
+    }
+
+    fn with_header(path: &Path, header: &str) -> std::io::Result<Self> {
         let mut file = BufWriter::new(fs::File::create(path)?);
-        writeln!(file, "{TIMESERIES_HEADER}")?;
+        writeln!(file, "{header}")?;
         Ok(Self { file })
     }
 
@@ -265,6 +277,53 @@ fn decode_driver(bytes: &[u8]) -> Result<DriverData, String> {
     let v: [u64; 5] = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
     let f = f64::from_bits;
     Ok((v[0], f(v[1]), f(v[2]), f(v[3]), f(v[4])))
+}
+
+/// The summary of `bodies.csv` for metrics.json: per body, the last row's values, the first
+/// output time with a non-zero external (wall or contact) force (`contact_time`) and the first
+/// output time after that with none (`lift_off_time`, at output resolution), `null` if none.
+fn measures_summary(csv: &str) -> serde_json::Value {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name);
+    let (Some(ti), Some(bi), Some(fi)) = (col("t"), col("body"), col("axial_force")) else {
+        return serde_json::Value::Null;
+    };
+    let mut out = serde_json::Map::new();
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let (Some(t), Some(body), Some(f)) = (
+            cells.get(ti).and_then(|v| v.parse::<f64>().ok()),
+            cells.get(bi),
+            cells.get(fi).and_then(|v| v.parse::<f64>().ok()),
+        ) else {
+            continue;
+        };
+        let entry = out
+            .entry((*body).to_owned())
+            .or_insert_with(|| serde_json::json!({"contact_time": null, "lift_off_time": null, "final": {}}));
+        if f != 0.0 && entry["contact_time"].is_null() {
+            entry["contact_time"] = serde_json::json!(t);
+        }
+        if f == 0.0 && !entry["contact_time"].is_null() && entry["lift_off_time"].is_null() {
+            entry["lift_off_time"] = serde_json::json!(t);
+        }
+        let mut last = serde_json::Map::new();
+        for (k, name) in header.iter().enumerate() {
+            if k == bi {
+                continue;
+            }
+            if let Some(v) = cells
+                .get(k)
+                .and_then(|v| v.parse::<f64>().ok())
+                .filter(|v| v.is_finite())
+            {
+                last.insert((*name).to_owned(), serde_json::json!(v));
+            }
+        }
+        entry["final"] = serde_json::Value::Object(last);
+    }
+    serde_json::Value::Object(out)
 }
 
 /// The rows of `series` (a `timeseries.csv`) up to time `t`, header excluded.
@@ -404,8 +463,16 @@ fn run_dim<const D: usize>(
             return Err(e);
         }
     };
-    let (mut solver, bodies) = match build_solver::<D>(scene, solver_config(scene)) {
+    let (mut solver, bodies, axes, body_names, probes) = match build_solver::<D>(scene, solver_config(scene))
+    {
         Ok((s, init)) => {
+            let axes = BodyAxes::of(&init.particles, init.body_names.len(), scene.geometry);
+            let probes: Vec<ProbeParticle> = scene
+                .probes
+                .iter()
+                .filter_map(|p| nearest_particle(&init.particles, &p.name, &p.point))
+                .collect();
+            let names = init.body_names.clone();
             let bodies: Vec<serde_json::Value> = scene
                 .body_volumes(&init)
                 .iter()
@@ -419,13 +486,37 @@ fn run_dim<const D: usize>(
                     })
                 })
                 .collect();
-            (s, bodies)
+            (s, bodies, axes, names, probes)
         }
         Err(e) => {
             discard(results, frames);
             return Err(e.to_string());
         }
     };
+    // Measurements (sph_core::measure): bodies.csv always, probes.csv when probes are given.
+    let open = |name: &str, header: &str| {
+        TimeSeries::with_header(&results.dir.join(name), header)
+            .map_err(|e| format!("cannot write {}: {e}", results.dir.join(name).display()))
+    };
+    let mut body_series = match open("bodies.csv", BODIES_CSV_HEADER) {
+        Ok(s) => s,
+        Err(e) => {
+            discard(results, frames);
+            return Err(e);
+        }
+    };
+    let mut probe_series = if probes.is_empty() {
+        None
+    } else {
+        match open("probes.csv", &probes_csv_header(D)) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                discard(results, frames);
+                return Err(e);
+            }
+        }
+    };
+    let dx = scene.discretisation.dx;
     // The reference of `displacement` is the state at t = 0, also in a restarted run.
     let mut initial: Option<InitialPositions> =
         frame_dir.as_ref().map(|_| InitialPositions::of(&solver.state));
@@ -444,7 +535,20 @@ fn run_dim<const D: usize>(
                     fs::read_to_string(&beside).map_or_else(|_| Vec::new(), |s| rows_up_to(&s, c.time()));
                 rows.iter()
                     .try_for_each(|r| series.raw_row(r))
-                    .map_err(|e| format!("cannot write timeseries.csv: {e}"))
+                    .map_err(|e| format!("cannot write timeseries.csv: {e}"))?;
+                // The measurement series so far, from beside the checkpoint too.
+                for (name, out) in [
+                    ("bodies.csv", Some(&mut body_series)),
+                    ("probes.csv", probe_series.as_mut()),
+                ] {
+                    let Some(out) = out else { continue };
+                    let text = fs::read_to_string(ck.with_file_name(name)).unwrap_or_default();
+                    rows_up_to(&text, c.time())
+                        .iter()
+                        .try_for_each(|r| out.raw_row(r))
+                        .map_err(|e| format!("cannot write {name}: {e}"))?;
+                }
+                Ok(())
             });
         if let Err(e) = loaded {
             discard(results, frames);
@@ -516,6 +620,19 @@ fn run_dim<const D: usize>(
             if let Err(e) = series.row(d, d0) {
                 fail(format!("cannot write timeseries.csv: {e}"));
             }
+            for m in body_measures(s, &axes, dx) {
+                let name = body_names.get(m.body as usize).map_or("?", String::as_str);
+                if let Err(e) = body_series.raw_row(&bodies_csv_row(s.state.t, name, &m)) {
+                    fail(format!("cannot write bodies.csv: {e}"));
+                }
+            }
+            if let Some(ps) = probe_series.as_mut() {
+                for row in probes_csv_rows(s, &probes) {
+                    if let Err(e) = ps.raw_row(&row) {
+                        fail(format!("cannot write probes.csv: {e}"));
+                    }
+                }
+            }
             if let Some(dir) = &frame_dir {
                 let name = format!("frame_{k:05}.vtu");
                 // The first output is the state at t = 0: the reference of `displacement`.
@@ -549,6 +666,8 @@ fn run_dim<const D: usize>(
     );
     bar.finish();
     drop(series);
+    drop(body_series);
+    drop(probe_series);
     // Stopped between two steps (interrupt or --max-wall): the last step is complete, so the
     // run can be continued from it with --restart.
     let stopped_between = matches!(stopped, Some(Stopped::Interrupted)) && io_error.borrow().is_none();
@@ -600,6 +719,8 @@ fn run_dim<const D: usize>(
         "plan": solver.plan_description(),
         "geometry": format!("{:?}", scene.geometry).to_lowercase(),
         "bodies": bodies,
+        "measures": measures_summary(&fs::read_to_string(results.dir.join("bodies.csv")).unwrap_or_default()),
+        "probes": probes.iter().map(|p| serde_json::json!({"name": p.name, "id": p.id, "offset": p.offset})).collect::<Vec<_>>(),
         "restarted_from": restarted,
         "last_good_step": solver.last_good().map(|g| g.step),
         "last_good_time": solver.last_good().map(|g| g.t),

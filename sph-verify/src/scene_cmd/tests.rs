@@ -99,6 +99,9 @@ name = "right"
 material = "steel"
 velocity = [-300.0]
 shapes = [ { type = "box", min = [0.0], max = [0.2e-3] } ]
+[[probes]]
+name = "mid-left"
+point = [-0.1e-3]
 [output]
 checkpoint_every = 12e-9
 "#;
@@ -131,10 +134,24 @@ fn restart_from_checkpoint_reproduces_the_time_series() {
         1 + 9,
         "header and outputs at 0, 5, ..., 40 ns"
     );
+    // The measurement series continue across the restart too.
+    for f in ["bodies.csv", "probes.csv"] {
+        let read = |d: &Path| fs::read_to_string(d.join("plates").join(f)).unwrap();
+        assert_eq!(read(&b), read(&a), "{f}");
+    }
+    let bodies = fs::read_to_string(a.join("plates/bodies.csv")).unwrap();
+    assert_eq!(bodies.lines().count(), 1 + 2 * 9, "two bodies at 9 outputs");
+    let probes = fs::read_to_string(a.join("plates/probes.csv")).unwrap();
+    assert_eq!(probes.lines().count(), 1 + 9);
+    assert!(probes.lines().nth(1).unwrap().starts_with("0e0,mid-left,"));
     let m: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(b.join("plates/metrics.json")).unwrap()).unwrap();
     assert_eq!(m["completed"], true);
     assert_eq!(m["restarted_from"], ck.display().to_string());
+    assert_eq!(m["probes"][0]["name"], "mid-left");
+    // Both plates are 0.2 mm long: 20 particle centres 10 um apart, 0.19 mm end to end at t = 0.
+    let len = m["measures"]["left"]["final"]["length"].as_f64().unwrap();
+    assert!(len > 0.15e-3 && len < 0.25e-3, "left plate length {len}");
 
     let other = dir.join("other.toml");
     fs::write(&other, PLATES.replace("300.0", "200.0")).unwrap();

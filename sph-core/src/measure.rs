@@ -1,0 +1,259 @@
+//! Measurements of a run (METHOD.md §15.10): per-body extents and radii, the external (wall
+//! and contact penalty) force on each body, and probes that follow one material particle.
+//! `sph-verify scene` writes them at every output as `bodies.csv` and `probes.csv`.
+//!
+//! Conventions: the impact axis is the last coordinate (`y` in 2D, `z` in 3D and RZ); the
+//! lateral distance of a particle is measured from its body's *axis*, the lateral centroid of
+//! the body at `t = 0` (in RZ the axis `r = 0`). Every quantity is of particle centres, with no
+//! `dx/2` added: add it yourself when comparing with a continuum boundary.
+
+use crate::linalg::Vect;
+use crate::particles::Particles;
+use crate::solver::{Geometry, Solver};
+
+/// The axis of each body: its lateral centroid at `t = 0` (zeros in RZ and in 1D).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodyAxes {
+    /// Per body id: the lateral coordinates (the first `D - 1`) of the axis.
+    pub centre: Vec<[f64; 2]>,
+    /// True in the axisymmetric geometry: the axis is `r = 0`.
+    pub axisymmetric: bool,
+}
+
+impl BodyAxes {
+    /// The axes of the `bodies` bodies of the initial particles `p`.
+    pub fn of<const D: usize>(p: &Particles<D>, bodies: usize, geometry: Geometry) -> Self {
+        let axisymmetric = geometry == Geometry::Axisymmetric;
+        let mut sum = vec![[0.0; 2]; bodies];
+        let mut mass = vec![0.0; bodies];
+        for i in 0..p.len() {
+            let b = p.body[i] as usize;
+            if b >= bodies {
+                continue;
+            }
+            mass[b] += p.m[i];
+            for (k, s) in sum[b].iter_mut().enumerate().take(D.saturating_sub(1)) {
+                *s += p.m[i] * p.x[i][k];
+            }
+        }
+        let centre = sum
+            .iter()
+            .zip(&mass)
+            .map(|(s, &m)| {
+                if axisymmetric || m == 0.0 {
+                    [0.0; 2]
+                } else {
+                    [s[0] / m, s[1] / m]
+                }
+            })
+            .collect();
+        Self { centre, axisymmetric }
+    }
+
+    /// Distance of `x` from the axis of body `b` in the lateral coordinates.
+    pub fn lateral<const D: usize>(&self, b: usize, x: &Vect<D>) -> f64 {
+        let c = self.centre.get(b).copied().unwrap_or([0.0; 2]);
+        (0..D.saturating_sub(1))
+            .map(|k| (x[k] - c[k]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+}
+
+/// What [`body_measures`] reports for one body at one time.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BodyMeasure {
+    /// Body id.
+    pub body: u32,
+    /// Particles of the body.
+    pub particles: usize,
+    /// Smallest coordinate along the impact axis (last coordinate).
+    pub axial_min: f64,
+    /// Largest coordinate along the impact axis.
+    pub axial_max: f64,
+    /// `axial_max - axial_min`: the body's length between particle centres.
+    pub length: f64,
+    /// Largest lateral distance of a particle from the body's axis (0 in 1D).
+    pub radius_outer: f64,
+    /// The radius of the uniform body with the same lateral second moment: `sqrt(2 <r^2>)` in
+    /// 3D and RZ (a cylinder), `sqrt(3 <x^2>)` in 2D (a slab's half-width); `<.>` weighted by
+    /// the particle volumes (per radian in RZ, which is the 3D weighting). 0 in 1D.
+    pub radius_equivalent: f64,
+    /// Largest lateral distance among the particles within `dx` of `axial_min`: the radius of
+    /// the face at the low end (the impact face of a bar moving towards `-axis`).
+    pub face_radius_outer: f64,
+    /// Mass-weighted mean velocity along the impact axis (the centre-of-mass velocity; a
+    /// change of sign is the rebound).
+    pub axial_velocity: f64,
+    /// Sum over the body of the external force (wall and contact penalties) along the impact
+    /// axis, N (per radian in RZ; N/m in 2D).
+    pub axial_force: f64,
+    /// Largest equivalent plastic strain in the body.
+    pub eps_p_max: f64,
+}
+
+/// Measure every body (ids `0..axes.centre.len()`) of `solver`'s current state; `dx` is the
+/// initial lattice spacing (the face band of [`BodyMeasure::face_radius_outer`]).
+pub fn body_measures<const D: usize>(solver: &Solver<D>, axes: &BodyAxes, dx: f64) -> Vec<BodyMeasure> {
+    let n_bodies = axes.centre.len();
+    let st = &solver.state;
+    let p = &st.particles;
+    let ext = solver.plan().get("penalties").and_then(|pk| pk.external_force());
+    let ax = D - 1;
+    let mut out: Vec<BodyMeasure> = (0..n_bodies)
+        .map(|b| BodyMeasure {
+            body: b as u32,
+            axial_min: f64::INFINITY,
+            axial_max: f64::NEG_INFINITY,
+            ..Default::default()
+        })
+        .collect();
+    let mut mass = vec![0.0; n_bodies];
+    let mut momentum = vec![0.0; n_bodies];
+    let mut vol = vec![0.0; n_bodies];
+    let mut second = vec![0.0; n_bodies];
+    for i in 0..p.len() {
+        let b = p.body[i] as usize;
+        let Some(m) = out.get_mut(b) else { continue };
+        m.particles += 1;
+        let z = p.x[i][ax];
+        m.axial_min = m.axial_min.min(z);
+        m.axial_max = m.axial_max.max(z);
+        let r = axes.lateral(b, &p.x[i]);
+        m.radius_outer = m.radius_outer.max(r);
+        m.eps_p_max = m.eps_p_max.max(st.eps_p(i));
+        if let Some(f) = ext {
+            m.axial_force += f[i][ax];
+        }
+        mass[b] += p.m[i];
+        momentum[b] += p.m[i] * p.v[i][ax];
+        let v = p.m[i] / p.rho[i];
+        vol[b] += v;
+        second[b] += v * r * r;
+    }
+    let factor = if D == 2 && !axes.axisymmetric { 3.0 } else { 2.0 };
+    for (b, m) in out.iter_mut().enumerate() {
+        if m.particles == 0 {
+            m.axial_min = 0.0;
+            m.axial_max = 0.0;
+            continue;
+        }
+        m.length = m.axial_max - m.axial_min;
+        m.axial_velocity = momentum[b] / mass[b];
+        if D > 1 && vol[b] > 0.0 {
+            m.radius_equivalent = (factor * second[b] / vol[b]).sqrt();
+        }
+    }
+    for i in 0..p.len() {
+        let b = p.body[i] as usize;
+        if let Some(m) = out.get_mut(b) {
+            if p.x[i][ax] < m.axial_min + dx {
+                m.face_radius_outer = m.face_radius_outer.max(axes.lateral(b, &p.x[i]));
+            }
+        }
+    }
+    out
+}
+
+/// The header of `bodies.csv`.
+pub const BODIES_CSV_HEADER: &str = "t,body,particles,axial_min,axial_max,length,radius_outer,\
+radius_equivalent,face_radius_outer,axial_velocity,axial_force,eps_p_max";
+
+/// One `bodies.csv` row (time first, so a restart can keep the rows up to its time).
+pub fn bodies_csv_row(t: f64, name: &str, m: &BodyMeasure) -> String {
+    format!(
+        "{t:e},{name},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+        m.particles,
+        m.axial_min,
+        m.axial_max,
+        m.length,
+        m.radius_outer,
+        m.radius_equivalent,
+        m.face_radius_outer,
+        m.axial_velocity,
+        m.axial_force,
+        m.eps_p_max
+    )
+}
+
+/// A probe: the material particle whose initial position is nearest a point of the scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProbeParticle {
+    /// The probe's name (scene `[[probes]] name`).
+    pub name: String,
+    /// Particle id (`particles.id`, stable across re-sorts and restarts).
+    pub id: u32,
+    /// Distance from the requested point to that particle's initial position.
+    pub offset: f64,
+}
+
+/// The particle of the initial particles `p` nearest to `point` (first `D` components; the
+/// lowest id on a tie), or `None` if there are none.
+pub fn nearest_particle<const D: usize>(
+    p: &Particles<D>,
+    name: &str,
+    point: &[f64],
+) -> Option<ProbeParticle> {
+    let dist = |i: usize| {
+        (0..D)
+            .map(|k| (p.x[i][k] - point.get(k).copied().unwrap_or(0.0)).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    (0..p.len())
+        .min_by(|&a, &b| dist(a).total_cmp(&dist(b)).then(p.id[a].cmp(&p.id[b])))
+        .map(|i| ProbeParticle {
+            name: name.to_owned(),
+            id: p.id[i],
+            offset: dist(i),
+        })
+}
+
+/// The header of `probes.csv` in dimension `dim`.
+pub fn probes_csv_header(dim: usize) -> String {
+    let axes = ["x", "y", "z"];
+    let mut h = String::from("t,probe,id");
+    for a in &axes[..dim] {
+        h.push_str(&format!(",{a}"));
+    }
+    for a in &axes[..dim] {
+        h.push_str(&format!(",v{a}"));
+    }
+    h.push_str(",rho,pressure,internal_energy,eps_p,von_mises");
+    h
+}
+
+/// The `probes.csv` rows of `probes` at the solver's current state (one per probe whose
+/// particle exists).
+pub fn probes_csv_rows<const D: usize>(solver: &Solver<D>, probes: &[ProbeParticle]) -> Vec<String> {
+    let st = &solver.state;
+    let p = &st.particles;
+    let dev = st.deviatoric_stress();
+    let pressure = solver.pressure();
+    probes
+        .iter()
+        .filter_map(|pr| {
+            let i = p.id.iter().position(|&id| id == pr.id)?;
+            let mut row = format!("{:e},{},{}", st.t, pr.name, pr.id);
+            for k in 0..D {
+                row.push_str(&format!(",{:e}", p.x[i][k]));
+            }
+            for k in 0..D {
+                row.push_str(&format!(",{:e}", p.v[i][k]));
+            }
+            let vm = dev.map_or(0.0, |s| (1.5 * s[i].component_mul(&s[i]).sum()).sqrt());
+            row.push_str(&format!(
+                ",{:e},{:e},{:e},{:e},{:e}",
+                p.rho[i],
+                pressure.get(i).copied().unwrap_or(0.0),
+                st.u[i],
+                st.eps_p(i),
+                vm
+            ));
+            Some(row)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests;
