@@ -12,6 +12,7 @@ use crate::check::Check;
 pub mod consistency;
 pub mod energy;
 pub mod impact;
+pub mod impact_rz;
 pub mod linear_stability;
 pub mod plate_impact_1d;
 pub mod stability;
@@ -30,6 +31,7 @@ pub fn registry() -> Vec<Box<dyn Check>> {
         Box::new(plate_impact_1d::PlateImpact1d),
         Box::new(impact::Impact),
         Box::new(impact::width::ImpactWidth),
+        Box::new(impact_rz::ImpactRz),
         Box::new(taylor_anvil::TaylorAnvil),
         Box::new(taylor_rz::TaylorRz),
         Box::new(stability::Stability),
