@@ -149,11 +149,12 @@ pub struct Plan {
 
 /// The plan of a tier. Levels by measured cost (about 2 us per particle-step on one core of
 /// the reference machine, METHOD.md §16.6): the Full tier's dearest runs are 200 m/s scalar at
-/// N = 32 (115 000 particles, 10 000 steps, about 40 min) and 800 m/s tensor at N = 32
-/// (26 000 particles, 6 300 steps); one more halving would cost 8 times that for the scalar at
-/// 200 m/s and about 13 times for the tensor at 800 m/s (its time step collapses with the
-/// kernel's shortest axis), far beyond 30 min a run. 800 m/s scalar stops at N = 64
-/// (dx = 0.59 um; N = 128 would take about an hour).
+/// N = 32 (114 308 particles, 10 116 steps, 45 min on a shared machine) and 800 m/s tensor at
+/// N = 32 (26 072 particles, 6 241 steps, 7.6 min); one more halving would cost 8 times that
+/// for the scalar at 200 m/s and about 13 times for the tensor at 800 m/s (its time step
+/// collapses with the kernel's shortest axis: 3.8 and 6.2 times the scalar's steps at N = 16
+/// and 32), far beyond 30 min a run. 800 m/s scalar stops at N = 64 (dx = 0.59 um, 12 min;
+/// N = 128 would take more than an hour).
 pub fn plan(tier: Tier) -> Plan {
     use SmoothingKind::{ConstantScalar as Sc, Tensor as Te};
     match tier {
