@@ -5,6 +5,7 @@ use super::*;
 /// The report of a tier's runs.
 pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckReport {
     let mut rep = CheckReport::new("impact_rz", tier);
+    rep.energy_norm(sph_core::diagnostics::EnergyNorm::InitialKinetic);
     let seqs = sequences(plan, runs);
     let crit = criteria(plan, runs, &seqs);
     for c in &crit {
@@ -77,6 +78,9 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
         (true, false) => format!("not met: {}; {base}; {headline}", unmet.join(", ")),
     };
     rep.verdict(pass, verdict);
+    if !plan.judge {
+        rep.smoke_test();
+    }
     for s in &seqs {
         let key = format!("v{}_{}", s.v, smoothing_name(s.smoothing));
         rep.metric(
@@ -133,7 +137,7 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
         ENERGY_NORM.formula()
     ));
     rep.md(format!(
-        "**Pass** (standard, full): every run completes, energy error below {} in every run, \
+        "**Pass** (full tier): every run completes, energy error below {} in every run, \
          and the method under test, constant scalar smoothing, converged: crater depth, bar \
          length and mushroom width each change by less than {} % over the last halving of dx, \
          at both speeds. The scalar is judged because it converges further; the tensor (the \
@@ -146,7 +150,9 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
         if plan.judge {
             ""
         } else {
-            "**This tier is a smoke test**: one coarse level, completion and energy only."
+            "**This tier is a smoke test**: its levels are too coarse to judge convergence, so \
+             the verdict rests on completion and energy; the convergence of its levels is \
+             listed as findings."
         }
     ));
     let levels: Vec<String> = plan
