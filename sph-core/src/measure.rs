@@ -255,5 +255,88 @@ pub fn probes_csv_rows<const D: usize>(solver: &Solver<D>, probes: &[ProbePartic
         .collect()
 }
 
+/// The header of `profiles.csv` in dimension `dim`.
+pub fn profiles_csv_header(dim: usize) -> String {
+    let axes = ["x", "y", "z"];
+    let mut h = String::from("t,profile,s");
+    for a in &axes[..dim] {
+        h.push_str(&format!(",{a}"));
+    }
+    h.push_str(",weight");
+    for a in &axes[..dim] {
+        h.push_str(&format!(",v{a}"));
+    }
+    h.push_str(",rho,pressure,internal_energy,eps_p,von_mises");
+    h
+}
+
+/// The `profiles.csv` rows of the segment `from -> to` sampled at `points` points (ends
+/// included) in the current state (METHOD.md §15.10). Each sample is the Shepard average
+/// `f(x) = sum_j phi(|x - x_j| / h) f_j / sum_j phi(|x - x_j| / h)` over the particles within
+/// `2h` (the M4 shape `phi`, isotropic, `h` the scene's initial smoothing length), so a sample
+/// between bodies or outside the material has no value: its `weight` (the sum of `phi`) is 0
+/// and the field cells are empty (never NaN). `s` is the distance from `from`.
+pub fn profile_rows<const D: usize>(
+    solver: &Solver<D>,
+    name: &str,
+    from: &[f64],
+    to: &[f64],
+    points: usize,
+    h: f64,
+) -> Vec<String> {
+    use crate::kernel::{CubicSpline, KernelShape};
+    let st = &solver.state;
+    let p = &st.particles;
+    let dev = st.deviatoric_stress();
+    let pressure = solver.pressure();
+    let a = Vect::<D>::from_fn(|k, _| from.get(k).copied().unwrap_or(0.0));
+    let b = Vect::<D>::from_fn(|k, _| to.get(k).copied().unwrap_or(0.0));
+    let len = (b - a).norm();
+    let n = points.max(2);
+    (0..n)
+        .map(|k| {
+            let x = a + (b - a) * (k as f64 / (n - 1) as f64);
+            // Fields: v (D), rho, p, u, eps_p, von Mises.
+            let mut acc = vec![0.0; D + 5];
+            let mut wsum = 0.0;
+            for i in 0..p.len() {
+                let q = (p.x[i] - x).norm() / h;
+                if q >= 2.0 {
+                    continue;
+                }
+                let w = CubicSpline.phi(q);
+                wsum += w;
+                for c in 0..D {
+                    acc[c] += w * p.v[i][c];
+                }
+                let vm = dev.map_or(0.0, |s| (1.5 * s[i].component_mul(&s[i]).sum()).sqrt());
+                let vals = [
+                    p.rho[i],
+                    pressure.get(i).copied().unwrap_or(0.0),
+                    st.u[i],
+                    st.eps_p(i),
+                    vm,
+                ];
+                for (c, v) in vals.iter().enumerate() {
+                    acc[D + c] += w * v;
+                }
+            }
+            let mut row = format!("{:e},{name},{:e}", st.t, len * k as f64 / (n - 1) as f64);
+            for c in 0..D {
+                row.push_str(&format!(",{:e}", x[c]));
+            }
+            row.push_str(&format!(",{wsum:e}"));
+            for v in &acc {
+                if wsum > 0.0 {
+                    row.push_str(&format!(",{:e}", v / wsum));
+                } else {
+                    row.push(',');
+                }
+            }
+            row
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests;

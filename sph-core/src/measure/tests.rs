@@ -79,3 +79,28 @@ fn the_wall_force_pushes_the_bar_back_and_the_probe_follows_its_particle() {
     let y: f64 = cols[4].parse().unwrap();
     assert!(y < 7.75e-3, "the probe particle moved down: {y}");
 }
+
+#[test]
+fn a_profile_through_the_bar_reads_its_density_and_is_empty_outside() {
+    let scene = Scene::from_toml_str(BAR, "bar.toml").unwrap();
+    let (s, _) = build_solver::<2>(&scene, solver_config(&scene)).unwrap();
+    // From the bar's axis at mid-height out to 4 mm (the bar ends at 2 mm; 2h = 1.3 mm more).
+    let rows = profile_rows(&s, "mid", &[0.0, 4e-3], &[4e-3, 4e-3], 5, scene.h());
+    assert_eq!(rows.len(), 5);
+    let cells = |r: &str| r.split(',').map(str::to_owned).collect::<Vec<_>>();
+    let header = profiles_csv_header(2);
+    let rho_col = header.split(',').position(|h| h == "rho").unwrap();
+    let first = cells(&rows[0]);
+    assert_eq!(first.len(), header.split(',').count());
+    let rho: f64 = first[rho_col].parse().unwrap();
+    let rho0 = s.state.particles.rho[0];
+    assert!(
+        (rho - rho0).abs() < 1e-9 * rho0,
+        "uniform density read back: {rho} vs {rho0}"
+    );
+    // s = 4 mm: more than 2h = 1.3 mm from the nearest particle (x = 1.75 mm): no value.
+    let last = cells(&rows[4]);
+    assert_eq!(last[2].parse::<f64>().unwrap(), 4e-3);
+    assert_eq!(last[5].parse::<f64>().unwrap(), 0.0, "weight");
+    assert!(last[rho_col].is_empty(), "empty, never NaN: {:?}", rows[4]);
+}

@@ -397,6 +397,16 @@ impl Ctx<'_> {
                     point: p.point,
                 })
                 .collect(),
+            profiles: raw
+                .profiles
+                .into_iter()
+                .map(|p| Profile {
+                    name: p.name,
+                    from: p.from,
+                    to: p.to,
+                    points: p.points.map_or(101, |n| n as usize),
+                })
+                .collect(),
             output,
             source: self.source.to_string(),
             fill_cache: FillCache::default(),

@@ -47,8 +47,8 @@ pub use crate::solver::{ContactMode, EnergyUpdate, Viscosity};
 use build::FillCache;
 pub use build::{BodyVolume, InitialState};
 pub use schema::{
-    Body, Discretisation, Group, GroupKind, Output, Probe, SceneDomain, SceneMaterial, SmoothingKind,
-    TimeControl, VelocityField, Wall,
+    Body, Discretisation, Group, GroupKind, Output, Probe, Profile, SceneDomain, SceneMaterial,
+    SmoothingKind, TimeControl, VelocityField, Wall,
 };
 
 use convert::Ctx;
@@ -120,6 +120,8 @@ pub struct Scene {
     pub walls: Vec<Wall>,
     /// `[[probes]]`: material points whose history is written at every output.
     pub probes: Vec<Probe>,
+    /// `[[profiles]]`: segments along which fields are sampled at every output.
+    pub profiles: Vec<Profile>,
     /// `[output]`.
     pub output: Output,
     /// File name (or source name) for messages.

@@ -30,6 +30,8 @@ pub(super) struct RawFile {
     pub(super) walls: Vec<RawWall>,
     #[serde(default)]
     pub(super) probes: Vec<RawProbe>,
+    #[serde(default)]
+    pub(super) profiles: Vec<RawProfile>,
     pub(super) output: Option<RawOutput>,
 }
 
@@ -184,6 +186,15 @@ pub(super) struct RawWall {
 pub(super) struct RawProbe {
     pub(super) name: String,
     pub(super) point: Vec<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawProfile {
+    pub(super) name: String,
+    pub(super) from: Vec<f64>,
+    pub(super) to: Vec<f64>,
+    pub(super) points: Option<u32>,
 }
 
 #[derive(Deserialize)]

@@ -224,6 +224,20 @@ pub struct Probe {
     pub point: Vec<f64>,
 }
 
+/// A `[[profiles]]` entry: fields sampled along a segment at every output (`profiles.csv`,
+/// `sph_core::measure::profile_rows`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Profile {
+    /// `name`: the profile's label (unique, letters, digits, `-` and `_`).
+    pub name: String,
+    /// `from`: the segment's start point (current configuration).
+    pub from: Vec<f64>,
+    /// `to`: the segment's end point.
+    pub to: Vec<f64>,
+    /// `points` (optional, default 101, 2 to 10 000): sample points, ends included.
+    pub points: usize,
+}
+
 /// `[output]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Output {

@@ -404,6 +404,33 @@ impl Scene {
             vector(&pr.point, dim).map_err(|r| e(&format!("{p}.point"), r))?;
         }
 
+        for (i, pr) in self.profiles.iter().enumerate() {
+            let p = format!("profiles[{i}]");
+            let ok_name = !pr.name.is_empty()
+                && pr.name.len() <= 64
+                && pr
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+            if !ok_name {
+                return Err(e(
+                    &format!("{p}.name"),
+                    format!("{:?}: 1 to 64 letters, digits, '-' or '_'", pr.name),
+                ));
+            }
+            if self.profiles[..i].iter().any(|q| q.name == pr.name) {
+                return Err(e(&format!("{p}.name"), format!("{:?} is used twice", pr.name)));
+            }
+            vector(&pr.from, dim).map_err(|r| e(&format!("{p}.from"), r))?;
+            vector(&pr.to, dim).map_err(|r| e(&format!("{p}.to"), r))?;
+            if !(2..=10_000).contains(&pr.points) {
+                return Err(e(
+                    &format!("{p}.points"),
+                    format!("must be 2 to 10000 sample points, got {}", pr.points),
+                ));
+            }
+        }
+
         if self.output.directory.as_os_str().is_empty() {
             return Err(e("output.directory", "must not be empty".into()));
         }

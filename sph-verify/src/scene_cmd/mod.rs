@@ -6,6 +6,8 @@
 //! `bodies.csv` (per body and output: extents, radii, centre-of-mass velocity and the wall or
 //! contact force along the impact axis, `sph_core::measure`), `probes.csv` (one row per
 //! `[[probes]]` entry and output: the history of the particle nearest its point),
+//! `profiles.csv` (per `[[profiles]]` entry and output: Shepard-averaged fields at points along
+//! a segment),
 //! `DIR/<scene>/metrics.json` (final diagnostics, the largest relative energy error, run time,
 //! and whether the run completed or was interrupted) and, when the scene asks for it,
 //! ParaView frames (`frame_NNNNN.vtu` and `series.pvd`, rewritten after every frame) under
@@ -44,8 +46,8 @@ use std::time::Instant;
 use sph_core::diagnostics::Diagnostics;
 use sph_core::diagnostics::EnergyNorm;
 use sph_core::measure::{
-    bodies_csv_row, body_measures, nearest_particle, probes_csv_header, probes_csv_rows, BodyAxes,
-    ProbeParticle, BODIES_CSV_HEADER,
+    bodies_csv_row, body_measures, nearest_particle, probes_csv_header, probes_csv_rows, profile_rows,
+    profiles_csv_header, BodyAxes, ProbeParticle, BODIES_CSV_HEADER,
 };
 use sph_core::output::{write_vtu_file, FrameOptions, InitialPositions};
 use sph_core::run::{build_solver, run_schedule, solver_config, Stopped};
@@ -516,7 +518,19 @@ fn run_dim<const D: usize>(
             }
         }
     };
+    let mut profile_series = if scene.profiles.is_empty() {
+        None
+    } else {
+        match open("profiles.csv", &profiles_csv_header(D)) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                discard(results, frames);
+                return Err(e);
+            }
+        }
+    };
     let dx = scene.discretisation.dx;
+    let h0 = scene.h();
     // The reference of `displacement` is the state at t = 0, also in a restarted run.
     let mut initial: Option<InitialPositions> =
         frame_dir.as_ref().map(|_| InitialPositions::of(&solver.state));
@@ -540,6 +554,7 @@ fn run_dim<const D: usize>(
                 for (name, out) in [
                     ("bodies.csv", Some(&mut body_series)),
                     ("probes.csv", probe_series.as_mut()),
+                    ("profiles.csv", profile_series.as_mut()),
                 ] {
                     let Some(out) = out else { continue };
                     let text = fs::read_to_string(ck.with_file_name(name)).unwrap_or_default();
@@ -633,6 +648,15 @@ fn run_dim<const D: usize>(
                     }
                 }
             }
+            if let Some(ps) = profile_series.as_mut() {
+                for pr in &scene.profiles {
+                    for row in profile_rows(s, &pr.name, &pr.from, &pr.to, pr.points, h0) {
+                        if let Err(e) = ps.raw_row(&row) {
+                            fail(format!("cannot write profiles.csv: {e}"));
+                        }
+                    }
+                }
+            }
             if let Some(dir) = &frame_dir {
                 let name = format!("frame_{k:05}.vtu");
                 // The first output is the state at t = 0: the reference of `displacement`.
@@ -668,6 +692,7 @@ fn run_dim<const D: usize>(
     drop(series);
     drop(body_series);
     drop(probe_series);
+    drop(profile_series);
     // Stopped between two steps (interrupt or --max-wall): the last step is complete, so the
     // run can be continued from it with --restart.
     let stopped_between = matches!(stopped, Some(Stopped::Interrupted)) && io_error.borrow().is_none();

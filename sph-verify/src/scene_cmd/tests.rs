@@ -102,6 +102,11 @@ shapes = [ { type = "box", min = [0.0], max = [0.2e-3] } ]
 [[probes]]
 name = "mid-left"
 point = [-0.1e-3]
+[[profiles]]
+name = "across"
+from = [-0.2e-3]
+to = [0.2e-3]
+points = 11
 [output]
 checkpoint_every = 12e-9
 "#;
@@ -135,7 +140,7 @@ fn restart_from_checkpoint_reproduces_the_time_series() {
         "header and outputs at 0, 5, ..., 40 ns"
     );
     // The measurement series continue across the restart too.
-    for f in ["bodies.csv", "probes.csv"] {
+    for f in ["bodies.csv", "probes.csv", "profiles.csv"] {
         let read = |d: &Path| fs::read_to_string(d.join("plates").join(f)).unwrap();
         assert_eq!(read(&b), read(&a), "{f}");
     }
@@ -143,6 +148,8 @@ fn restart_from_checkpoint_reproduces_the_time_series() {
     assert_eq!(bodies.lines().count(), 1 + 2 * 9, "two bodies at 9 outputs");
     let probes = fs::read_to_string(a.join("plates/probes.csv")).unwrap();
     assert_eq!(probes.lines().count(), 1 + 9);
+    let profiles = fs::read_to_string(a.join("plates/profiles.csv")).unwrap();
+    assert_eq!(profiles.lines().count(), 1 + 11 * 9, "11 samples at 9 outputs");
     assert!(probes.lines().nth(1).unwrap().starts_with("0e0,mid-left,"));
     let m: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(b.join("plates/metrics.json")).unwrap()).unwrap();
