@@ -30,6 +30,22 @@ fn non_negative(v: f64) -> Result<(), String> {
     }
 }
 
+/// A probe or profile name: 1 to 64 letters, digits, `-` or `_`, not among `earlier`.
+fn label<'a>(name: &str, mut earlier: impl Iterator<Item = &'a str>) -> Result<(), String> {
+    let ok = !name.is_empty()
+        && name.len() <= 64
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if !ok {
+        return Err(format!("{name:?}: 1 to 64 letters, digits, '-' or '_'"));
+    }
+    if earlier.any(|q| q == name) {
+        return Err(format!("{name:?} is used twice"));
+    }
+    Ok(())
+}
+
 fn vector(v: &[f64], dim: usize) -> Result<(), String> {
     if v.len() != dim {
         return Err(format!(
@@ -386,41 +402,15 @@ impl Scene {
 
         for (i, pr) in self.probes.iter().enumerate() {
             let p = format!("probes[{i}]");
-            let ok_name = !pr.name.is_empty()
-                && pr.name.len() <= 64
-                && pr
-                    .name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-            if !ok_name {
-                return Err(e(
-                    &format!("{p}.name"),
-                    format!("{:?}: 1 to 64 letters, digits, '-' or '_'", pr.name),
-                ));
-            }
-            if self.probes[..i].iter().any(|q| q.name == pr.name) {
-                return Err(e(&format!("{p}.name"), format!("{:?} is used twice", pr.name)));
-            }
+            let earlier = self.probes[..i].iter().map(|q| q.name.as_str());
+            label(&pr.name, earlier).map_err(|r| e(&format!("{p}.name"), r))?;
             vector(&pr.point, dim).map_err(|r| e(&format!("{p}.point"), r))?;
         }
 
         for (i, pr) in self.profiles.iter().enumerate() {
             let p = format!("profiles[{i}]");
-            let ok_name = !pr.name.is_empty()
-                && pr.name.len() <= 64
-                && pr
-                    .name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-            if !ok_name {
-                return Err(e(
-                    &format!("{p}.name"),
-                    format!("{:?}: 1 to 64 letters, digits, '-' or '_'", pr.name),
-                ));
-            }
-            if self.profiles[..i].iter().any(|q| q.name == pr.name) {
-                return Err(e(&format!("{p}.name"), format!("{:?} is used twice", pr.name)));
-            }
+            let earlier = self.profiles[..i].iter().map(|q| q.name.as_str());
+            label(&pr.name, earlier).map_err(|r| e(&format!("{p}.name"), r))?;
             vector(&pr.from, dim).map_err(|r| e(&format!("{p}.from"), r))?;
             vector(&pr.to, dim).map_err(|r| e(&format!("{p}.to"), r))?;
             if !(2..=10_000).contains(&pr.points) {
@@ -745,6 +735,36 @@ mod tests {
                 "[stabilisation]\nhourglass = -0.1\n[time]",
                 "stabilisation.hourglass",
                 ">= 0",
+            ),
+            (
+                "[[walls]]",
+                "[[probes]]\nname = \"a b\"\npoint = [0.0, 1.0]\n[[walls]]",
+                "probes[0].name",
+                "letters",
+            ),
+            (
+                "[[walls]]",
+                "[[probes]]\nname = \"p\"\npoint = [0.0, 1.0]\n[[probes]]\nname = \"p\"\npoint = [1.0, 1.0]\n[[walls]]",
+                "probes[1].name",
+                "twice",
+            ),
+            (
+                "[[walls]]",
+                "[[probes]]\nname = \"p\"\npoint = [0.0]\n[[walls]]",
+                "probes[0].point",
+                "2",
+            ),
+            (
+                "[[walls]]",
+                "[[profiles]]\nname = \"l\"\nfrom = [0.0, 0.0]\nto = [1.0, 0.0]\npoints = 1\n[[walls]]",
+                "profiles[0].points",
+                "2 to 10000",
+            ),
+            (
+                "[[walls]]",
+                "[[profiles]]\nname = \"l\"\nfrom = [0.0, 0.0]\nto = [1.0, nan]\n[[walls]]",
+                "profiles[0].to",
+                "finite",
             ),
             (
                 "[time]",

@@ -648,8 +648,10 @@ fn metric(m: &ImpactMetrics, name: &str) -> f64 {
         .map_or(f64::NAN, |(_, g)| g(m))
 }
 
-/// A verdict on a "lower is better for tensor" claim.
-fn lower_verdict(scalar: f64, tensor: f64, floor: f64) -> &'static str {
+/// A verdict on a "lower is better for tensor" claim: yes if the tensor's value is below 0.8
+/// of the scalar's, no (opposite) above 1.25 of it, no if both are at most `floor`, else
+/// inconclusive (also used by check `impact_rz`).
+pub(crate) fn lower_verdict(scalar: f64, tensor: f64, floor: f64) -> &'static str {
     if scalar.max(tensor) <= floor {
         "no (neither shows it)"
     } else if tensor < 0.8 * scalar {
@@ -661,7 +663,8 @@ fn lower_verdict(scalar: f64, tensor: f64, floor: f64) -> &'static str {
     }
 }
 
-fn rel_diff(a: f64, b: f64) -> f64 {
+/// `|a - b| / max(|a|, |b|)`, 0 when both are 0.
+pub(crate) fn rel_diff(a: f64, b: f64) -> f64 {
     let s = a.abs().max(b.abs());
     if s == 0.0 {
         0.0

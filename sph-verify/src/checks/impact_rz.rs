@@ -415,29 +415,7 @@ fn criteria(plan: &Plan, runs: &[(Job, Row)], seqs: &[Sequence]) -> Vec<Criterio
     c
 }
 
-/// A "tensor lower is better" claim: yes if the tensor's value is below 0.8 of the scalar's,
-/// no (opposite) above 1.25 of it, no if both are at most `floor`, else inconclusive (the rule
-/// of check `impact`).
-fn lower_verdict(scalar: f64, tensor: f64, floor: f64) -> &'static str {
-    if scalar.max(tensor) <= floor {
-        "no (neither shows it)"
-    } else if tensor < 0.8 * scalar {
-        "yes"
-    } else if tensor > 1.25 * scalar {
-        "no (opposite)"
-    } else {
-        "inconclusive"
-    }
-}
-
-fn rel_diff(a: f64, b: f64) -> f64 {
-    let s = a.abs().max(b.abs());
-    if s == 0.0 {
-        0.0
-    } else {
-        (a - b).abs() / s
-    }
-}
+use crate::checks::impact::{lower_verdict, rel_diff};
 
 /// The paper's claims against the rows: `[claim, metric, scalar, tensor, verdict, notes]`.
 fn claims(runs: &[(Job, Row)]) -> Vec<[String; 6]> {
