@@ -312,17 +312,35 @@ impl Table {
                     self.header.len()
                 ));
             }
+            // One warning per row with failed cells (a failed run fails every cell of its
+            // row): the columns, and each distinct reason once.
+            let mut cols: Vec<&str> = Vec::new();
+            let mut reasons: Vec<String> = Vec::new();
             for (c, cell) in row.iter().enumerate() {
                 if let Some(why) = cell.failure() {
-                    let col = self.header.get(c).map(String::as_str).unwrap_or("?");
-                    warnings.push(format!(
-                        "table `{}` row {} column `{}`: failed ({})",
-                        self.name,
-                        r + 1,
-                        col,
-                        why
-                    ));
+                    cols.push(self.header.get(c).map(String::as_str).unwrap_or("?"));
+                    if !reasons.contains(&why) {
+                        reasons.push(why);
+                    }
                 }
+            }
+            if !cols.is_empty() {
+                const SHOWN: usize = 3;
+                let mut list = cols[..cols.len().min(SHOWN)]
+                    .iter()
+                    .map(|c| format!("`{c}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                if cols.len() > SHOWN {
+                    list.push_str(&format!(" and {} more", cols.len() - SHOWN));
+                }
+                warnings.push(format!(
+                    "table `{}` row {}: {} failed ({})",
+                    self.name,
+                    r + 1,
+                    list,
+                    reasons.join("; ")
+                ));
             }
             let _ = w.write_record(row.iter().map(Cell::csv_text));
         }
@@ -636,7 +654,32 @@ mod tests {
         assert!(!csv.to_lowercase().contains("inf"));
         assert!(csv.contains("failed,failed,failed"));
         assert!(csv.contains("1.5e-13,42,\"x,y\""));
-        assert_eq!(warnings.len(), 3);
+        // One warning for the row, naming its three failed columns and each reason once.
+        assert_eq!(warnings.len(), 1, "{warnings:?}");
+        assert!(
+            warnings[0].contains("row 1: `a`, `b`, `c` failed"),
+            "{}",
+            warnings[0]
+        );
+        assert!(warnings[0].contains("diverged"));
+    }
+
+    #[test]
+    fn a_failed_run_row_gives_one_warning_not_one_per_cell() {
+        let header: Vec<String> = (0..21).map(|k| format!("c{k}")).collect();
+        let names: Vec<&str> = header.iter().map(String::as_str).collect();
+        let mut t = Table::new("series", &names);
+        let mut row = vec![Cell::Failed("run failed: solver: step 715".into())];
+        row.extend((1..21).map(|_| Cell::Failed("run failed".into())));
+        t.push(row);
+        t.push((0..21).map(|k| Cell::from(k as f64)).collect());
+        let (_, warnings) = t.to_csv();
+        assert_eq!(warnings.len(), 1);
+        assert_eq!(
+            warnings[0],
+            "table `series` row 1: `c0`, `c1`, `c2` and 18 more failed (run failed: solver: step 715; \
+             run failed)"
+        );
     }
 
     #[test]
