@@ -7,6 +7,10 @@
 //! the body at `t = 0` (in RZ the axis `r = 0`). Every quantity is of particle centres, with no
 //! `dx/2` added: add it yourself when comparing with a continuum boundary.
 
+mod noise;
+
+pub use noise::{velocity_noise_ratio, NOISE_WARN_RATIO};
+
 use crate::linalg::Vect;
 use crate::particles::Particles;
 use crate::solver::{Geometry, Solver};

@@ -104,3 +104,33 @@ fn a_profile_through_the_bar_reads_its_density_and_is_empty_outside() {
     assert_eq!(last[5].parse::<f64>().unwrap(), 0.0, "weight");
     assert!(last[rho_col].is_empty(), "empty, never NaN: {:?}", rows[4]);
 }
+
+/// The bar at rest with the velocity field `expr` (component 1) and no wall.
+fn bar_with_field(expr: &str) -> crate::solver::Solver<2> {
+    let text = BAR
+        .replace(
+            "velocity = [0.0, -50.0]",
+            &format!("velocity_field = {{ type = \"expression\", component = 1, expression = \"{expr}\" }}"),
+        )
+        .replace("[[walls]]\npoint = [0.0, 0.0]\nnormal = [0.0, 1.0]\n", "");
+    let scene = Scene::from_toml_str(&text, "bar.toml").unwrap();
+    build_solver::<2>(&scene, solver_config(&scene)).unwrap().0
+}
+
+#[test]
+fn velocity_noise_is_zero_for_a_linear_field_and_of_order_one_for_a_checkerboard() {
+    let linear = velocity_noise_ratio(&bar_with_field("3 * x - 2 * y")).unwrap();
+    assert!(
+        linear < 1e-9,
+        "a linear field is explained by the gradient: {linear}"
+    );
+    // One wavelength along the bar (16 particles): the residual is the curvature term,
+    // second order in k h, so halving k divides it by about 4 (cosines: zero mean).
+    let smooth = velocity_noise_ratio(&bar_with_field("cos(2 * PI * y / 8e-3)")).unwrap();
+    let smoother = velocity_noise_ratio(&bar_with_field("cos(PI * y / 8e-3)")).unwrap();
+    assert!(smooth < 0.2 && smoother < 0.35 * smooth, "{smooth} {smoother}");
+    // The odd-even pattern +-1 on the lattice: the gradient does not see it.
+    let odd = velocity_noise_ratio(&bar_with_field("sin(PI * x / 0.5e-3) * sin(PI * y / 0.5e-3)")).unwrap();
+    assert!(odd > 0.5, "{odd}");
+    eprintln!("noise ratios: linear {linear:.2e}, smooth {smooth:.3} / {smoother:.3}, odd-even {odd:.3}");
+}

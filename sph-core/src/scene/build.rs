@@ -447,13 +447,31 @@ impl Scene {
         // In RZ the lattice cell is an area and the mass is per radian: rho0 r A.
         let rz = self.geometry == Geometry::Axisymmetric;
         let h = self.h();
+        let fields = self
+            .bodies
+            .iter()
+            .enumerate()
+            .map(|(k, b)| {
+                b.velocity_field
+                    .as_ref()
+                    .map(|f| f.compile(D))
+                    .transpose()
+                    .map_err(|r| self.err(format!("bodies[{k}].velocity_field"), r))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let mut particles = Particles::<D>::new();
         for (i, p) in filled.x.iter().enumerate() {
-            let b = &self.bodies[filled.body[i] as usize];
+            let k = filled.body[i] as usize;
+            let b = &self.bodies[k];
             let mat = &self.materials[b.material].material;
             let mut v = b.velocity.clone();
-            if let Some(f) = &b.velocity_field {
-                f.add_to(p, &mut v);
+            if let Some(f) = &fields[k] {
+                f.add_to(p, &mut v).map_err(|r| {
+                    self.err(
+                        format!("bodies[{k}].velocity_field"),
+                        format!("at the particle at {p:?}: {r}"),
+                    )
+                })?;
             }
             particles.push(
                 Vect::<D>::from_fn(|k, _| p[k]),
@@ -661,6 +679,50 @@ shapes = [ {shape} ]
             parse(&bad).unwrap_err().field,
             "bodies[1].velocity_field.wavelength"
         );
+    }
+
+    #[test]
+    fn velocity_field_expression() {
+        let text = edit(
+            "velocity = [0.0, -1.0]",
+            "velocity = [0.0, -1.0]\nvelocity_field = { type = \"expression\", expression = \"1/2 * x + cosh(y) * PI\", component = 1 }",
+        );
+        let st = parse(&text).unwrap().build::<2>().unwrap();
+        for i in 0..st.particles.len() {
+            let (x, v) = (st.particles.x[i], st.particles.v[i]);
+            if st.particles.body[i] == 1 {
+                let expect = -1.0 + 0.5 * x[0] + x[1].cosh() * std::f64::consts::PI;
+                assert!((v[1] - expect).abs() < 1e-12 * expect.abs().max(1.0) && v[0] == 0.0);
+            }
+        }
+        let field = "bodies[1].velocity_field.expression";
+        for (from, to, reason) in [
+            ("1/2 * x", "1/2 * r", "uses the variable `r`"),
+            ("1/2 * x", "1/2 * z", "coordinates x, y"),
+            ("1/2 * x", "1/2 * (x", "cannot parse"),
+        ] {
+            let e = parse(&text.replace(from, to)).unwrap_err();
+            assert_eq!(e.field, field, "{e}");
+            assert!(e.reason.contains(reason), "{e}");
+        }
+        // A value that is not a finite number is refused at the particle that produced it.
+        let e = parse(&text.replace("1/2 * x", "1/(x - x)"))
+            .unwrap()
+            .build::<2>()
+            .unwrap_err();
+        assert_eq!(e.field, "bodies[1].velocity_field", "{e}");
+        assert!(e.reason.contains("at the particle at"), "{e}");
+        // Keys of the other type are refused, missing ones named.
+        let e = parse(&text.replace("component = 1", "component = 1, wavelength = 2.0")).unwrap_err();
+        assert_eq!(e.field, "bodies[1].velocity_field.wavelength", "{e}");
+        let e = parse(&text.replace("expression = \"1/2 * x + cosh(y) * PI\", ", "")).unwrap_err();
+        assert_eq!(e.field, "bodies[1].velocity_field.expression", "{e}");
+        let e = parse(&text.replace(
+            "type = \"expression\", expression = \"1/2 * x + cosh(y) * PI\"",
+            "type = \"sine\", amplitude = 1.0, direction = 0",
+        ))
+        .unwrap_err();
+        assert_eq!(e.field, "bodies[1].velocity_field.wavelength", "{e}");
     }
 
     #[test]

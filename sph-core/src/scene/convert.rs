@@ -266,13 +266,62 @@ impl Ctx<'_> {
                             )
                         })
                     };
+                    // Each type takes its own keys: a missing one is named, a foreign one
+                    // refused (it would be silently ignored otherwise).
+                    let kind = match f.kind {
+                        FieldKind::Sine => "sine",
+                        FieldKind::Expression => "expression",
+                    };
+                    let need = |name: &str, v: Option<f64>| {
+                        v.ok_or_else(|| {
+                            self.err(
+                                format!("{fpath}.{name}"),
+                                format!("required with type = \"{kind}\""),
+                            )
+                        })
+                    };
+                    let refuse = |name: &str, present: bool| {
+                        if present {
+                            Err(self.err(
+                                format!("{fpath}.{name}"),
+                                format!("not a key of type = \"{kind}\""),
+                            ))
+                        } else {
+                            Ok(())
+                        }
+                    };
                     Some(match f.kind {
-                        FieldKind::Sine => VelocityField::Sine {
-                            amplitude: f.amplitude,
-                            wavelength: f.wavelength,
-                            direction: axis("direction", f.direction)?,
-                            component: axis("component", f.component)?,
-                        },
+                        FieldKind::Sine => {
+                            refuse("expression", f.expression.is_some())?;
+                            VelocityField::Sine {
+                                amplitude: need("amplitude", f.amplitude)?,
+                                wavelength: need("wavelength", f.wavelength)?,
+                                direction: axis(
+                                    "direction",
+                                    f.direction.ok_or_else(|| {
+                                        self.err(
+                                            format!("{fpath}.direction"),
+                                            "required with type = \"sine\"",
+                                        )
+                                    })?,
+                                )?,
+                                component: axis("component", f.component)?,
+                            }
+                        }
+                        FieldKind::Expression => {
+                            refuse("amplitude", f.amplitude.is_some())?;
+                            refuse("wavelength", f.wavelength.is_some())?;
+                            refuse("direction", f.direction.is_some())?;
+                            VelocityField::Expression {
+                                expression: f.expression.ok_or_else(|| {
+                                    self.err(
+                                        format!("{fpath}.expression"),
+                                        "required with type = \"expression\"",
+                                    )
+                                })?,
+                                component: axis("component", f.component)?,
+                            }
+                        }
                     })
                 }
             };

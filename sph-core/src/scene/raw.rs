@@ -145,6 +145,7 @@ pub(super) struct RawShape {
 #[serde(rename_all = "kebab-case")]
 pub(super) enum FieldKind {
     Sine,
+    Expression,
 }
 
 #[derive(Deserialize)]
@@ -152,10 +153,11 @@ pub(super) enum FieldKind {
 pub(super) struct RawVelocityField {
     #[serde(rename = "type")]
     pub(super) kind: FieldKind,
-    pub(super) amplitude: f64,
-    pub(super) wavelength: f64,
-    pub(super) direction: i64,
+    pub(super) amplitude: Option<f64>,
+    pub(super) wavelength: Option<f64>,
+    pub(super) direction: Option<i64>,
     pub(super) component: i64,
+    pub(super) expression: Option<String>,
 }
 
 #[derive(Clone, Copy, Deserialize, PartialEq, Eq)]

@@ -156,21 +156,134 @@ pub enum VelocityField {
         /// Axis index of the velocity component it sets.
         component: usize,
     },
+    /// `{ type = "expression", expression, component }`: `v[component] += f(x, y, z)`, the
+    /// expression of the absolute position (m) in m/s, e.g.
+    /// `"0.01 * (cos(9.4 * x) - cosh(9.4 * x))"`: `+ - * / ^`, parentheses, `sin cos tan sinh
+    /// cosh tanh exp ln sqrt abs` and the like, the constants `PI` and `E`; numbers are f64
+    /// (`1/2` is 0.5, `8e-3` allowed). A unary minus binds tighter than `^` (`-x^2` is
+    /// `(-x)^2`: write `-(x^2)`). The variables are the coordinates of the scene's dimension.
+    Expression {
+        /// The expression text.
+        expression: String,
+        /// Axis index of the velocity component it sets.
+        component: usize,
+    },
 }
 
 impl VelocityField {
-    /// Add the field at position `x` to the velocity `v`.
-    pub fn add_to(&self, x: &[f64], v: &mut [f64]) {
+    /// The velocity component the field sets.
+    pub fn component(&self) -> usize {
         match *self {
+            VelocityField::Sine { component, .. } | VelocityField::Expression { component, .. } => component,
+        }
+    }
+
+    /// The field made ready to evaluate: an expression is parsed once here. Errors (a
+    /// malformed expression, a variable other than the coordinates of a `dim`-dimensional
+    /// scene) are the reason, for the caller to name the field.
+    pub fn compile(&self, dim: usize) -> Result<CompiledField, String> {
+        Ok(match self {
             VelocityField::Sine {
                 amplitude,
                 wavelength,
                 direction,
                 component,
+            } => CompiledField::Sine {
+                amplitude: *amplitude,
+                wavelength: *wavelength,
+                direction: *direction,
+                component: *component,
+            },
+            VelocityField::Expression {
+                expression,
+                component,
             } => {
-                v[component] += amplitude * (2.0 * std::f64::consts::PI * x[direction] / wavelength).sin();
+                use exmex::prelude::*;
+                let ex = Expr::parse(expression).map_err(|e| format!("cannot parse `{expression}`: {e}"))?;
+                let mut coords = Vec::new();
+                for name in ex.var_names() {
+                    match super::AXES[..dim].iter().position(|a| *a == name.as_str()) {
+                        Some(k) => coords.push(k),
+                        None => {
+                            return Err(format!(
+                                "`{expression}` uses the variable `{name}`; the variables are the \
+                                 coordinates {} (m)",
+                                super::AXES[..dim].join(", ")
+                            ))
+                        }
+                    }
+                }
+                CompiledField::Expression {
+                    ex: Box::new(ex),
+                    coords,
+                    component: *component,
+                }
             }
+        })
+    }
+}
+
+// Numbers with exponents (`8e-3`): exmex's default literal pattern has none.
+use exmex::MatchLiteral;
+exmex::literal_matcher_from_pattern!(SciNumber, r"^([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?");
+
+/// A parsed expression of f64 with scientific-notation numbers.
+pub type Expr = exmex::FlatEx<f64, exmex::FloatOpsFactory<f64>, SciNumber>;
+
+/// A [`VelocityField`] ready to evaluate ([`VelocityField::compile`]).
+pub enum CompiledField {
+    /// See [`VelocityField::Sine`].
+    Sine {
+        /// Amplitude, m/s.
+        amplitude: f64,
+        /// Wavelength, m.
+        wavelength: f64,
+        /// Axis of the coordinate.
+        direction: usize,
+        /// Axis of the velocity component.
+        component: usize,
+    },
+    /// See [`VelocityField::Expression`].
+    Expression {
+        /// The parsed expression (boxed: it is large beside a sine).
+        ex: Box<Expr>,
+        /// The axis of each of its variables, in the expression's variable order.
+        coords: Vec<usize>,
+        /// Axis of the velocity component.
+        component: usize,
+    },
+}
+
+impl CompiledField {
+    /// Add the field at position `x` to the velocity `v`; errors if the value is not a finite
+    /// number (the reason names the value).
+    pub fn add_to(&self, x: &[f64], v: &mut [f64]) -> Result<(), String> {
+        let (value, component) = match self {
+            CompiledField::Sine {
+                amplitude,
+                wavelength,
+                direction,
+                component,
+            } => (
+                amplitude * (2.0 * std::f64::consts::PI * x[*direction] / wavelength).sin(),
+                *component,
+            ),
+            CompiledField::Expression {
+                ex,
+                coords,
+                component,
+            } => {
+                use exmex::prelude::*;
+                let args: Vec<f64> = coords.iter().map(|&k| x[k]).collect();
+                let value = ex.eval(&args).map_err(|e| e.to_string())?;
+                (value, *component)
+            }
+        };
+        if !value.is_finite() {
+            return Err(format!("evaluates to {value} (m/s)"));
         }
+        v[component] += value;
+        Ok(())
     }
 }
 

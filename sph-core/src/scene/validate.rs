@@ -333,6 +333,18 @@ impl Scene {
                 ));
             }
             vector(&b.velocity, dim).map_err(|r| e(&format!("{p}.velocity"), r))?;
+            if let Some(f) = &b.velocity_field {
+                let fp = format!("{p}.velocity_field");
+                if f.component() >= dim {
+                    return Err(e(
+                        &format!("{fp}.component"),
+                        format!("must be an axis index 0..{}, got {}", dim - 1, f.component()),
+                    ));
+                }
+                if let VelocityField::Expression { .. } = f {
+                    f.compile(dim).map_err(|r| e(&format!("{fp}.expression"), r))?;
+                }
+            }
             if let Some(VelocityField::Sine {
                 amplitude,
                 wavelength,

@@ -9,6 +9,7 @@
 use crate::check::Check;
 
 // One `pub mod <name>;` line per check module.
+pub mod bending;
 pub mod consistency;
 pub mod energy;
 pub mod impact;
@@ -34,6 +35,7 @@ pub fn registry() -> Vec<Box<dyn Check>> {
         Box::new(impact_rz::ImpactRz),
         Box::new(taylor_anvil::TaylorAnvil),
         Box::new(taylor_rz::TaylorRz),
+        Box::new(bending::Bending),
         Box::new(stability::Stability),
     ]
 }

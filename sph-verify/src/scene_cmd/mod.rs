@@ -47,7 +47,7 @@ use sph_core::diagnostics::Diagnostics;
 use sph_core::diagnostics::EnergyNorm;
 use sph_core::measure::{
     bodies_csv_row, body_measures, nearest_particle, probes_csv_header, probes_csv_rows, profile_rows,
-    profiles_csv_header, BodyAxes, ProbeParticle, BODIES_CSV_HEADER,
+    profiles_csv_header, velocity_noise_ratio, BodyAxes, ProbeParticle, BODIES_CSV_HEADER, NOISE_WARN_RATIO,
 };
 use sph_core::output::{write_vtu_file, FrameOptions, InitialPositions};
 use sph_core::run::{build_solver, run_schedule, solver_config, Stopped};
@@ -612,10 +612,34 @@ fn run_dim<const D: usize>(
         io_failed.set(true);
         io_error.borrow_mut().get_or_insert(e);
     };
+    // A scene with strength and no stabilisation is watched for particle-scale noise (the
+    // corrected gradient's zero-energy modes, METHOD.md §10.3): warned once, kept in metrics.
+    let watch_noise = scene.hourglass.is_none()
+        && scene
+            .materials
+            .iter()
+            .any(|m| m.material.strength.shear_modulus() > 0.0);
+    let noise_max: Cell<Option<f64>> = Cell::new(None);
+    let noise_warned: Cell<Option<f64>> = Cell::new(None);
     let (diags, stopped) = run_schedule(
         &mut solver,
         &schedule,
         |s: &Solver<D>, k, d: &Diagnostics| {
+            if watch_noise && s.state.step > 0 {
+                if let Some(r) = velocity_noise_ratio(s) {
+                    noise_max.set(Some(noise_max.get().map_or(r, |m: f64| m.max(r))));
+                    if r > NOISE_WARN_RATIO && noise_warned.get().is_none() {
+                        noise_warned.set(Some(s.state.t));
+                        eprintln!(
+                            "warning: {}: particle-scale velocity noise at step {}, t = {:.6e} s: \
+                             ratio {r:.2} of the motion (warning above {NOISE_WARN_RATIO}); the \
+                             scene has strength and no stabilisation: consider \
+                             [stabilisation] hourglass (METHOD.md §10.3)",
+                            scene.name, s.state.step, s.state.t
+                        );
+                    }
+                }
+            }
             let d0 = d0.get_or_insert_with(|| d.clone());
             {
                 let mut dr = driver.borrow_mut();
@@ -740,6 +764,8 @@ fn run_dim<const D: usize>(
         "interrupted": interrupted,
         "wall_limit_reached": stopped_by_wall,
         "error": err,
+        "velocity_noise_ratio_max": noise_max.get().filter(|r| r.is_finite()),
+        "velocity_noise_warning_time": noise_warned.get(),
         "energy_rel_err_max": if emax.is_finite() { serde_json::json!(emax) } else { serde_json::Value::Null },
         "plan": solver.plan_description(),
         "geometry": format!("{:?}", scene.geometry).to_lowercase(),

@@ -166,3 +166,70 @@ fn restart_from_checkpoint_reproduces_the_time_series() {
     assert!(e.contains("checkpoint.bin") && e.contains("scene hash"), "{e}");
     fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A free elastic block with the velocity field `field` (component 1), 2 ns.
+fn block(field: &str, stabilised: bool) -> String {
+    format!(
+        r#"
+[scene]
+name = "block"
+dimension = 2
+[discretisation]
+dx = 1e-6
+lattice = "square"
+h_over_dx = 1.3
+smoothing = "constant-scalar"
+correction = "fpm"
+[time]
+end = 2e-9
+output_times = [1e-9, 2e-9]
+{}
+[[materials]]
+name = "steel"
+preset = "paper-steel-elastic"
+[[bodies]]
+name = "block"
+material = "steel"
+velocity_field = {{ type = "expression", component = 1, expression = "{field}" }}
+shapes = [ {{ type = "box", min = [-8e-6, -8e-6], max = [8e-6, 8e-6] }} ]
+"#,
+        if stabilised {
+            "[stabilisation]\nhourglass = 0.1"
+        } else {
+            ""
+        }
+    )
+}
+
+/// The run output watches a scene with strength and no stabilisation for particle-scale
+/// noise: an odd-even velocity pattern is reported (metrics.json gives the time of the
+/// warning and the largest ratio), a smooth mode is not, and a stabilised scene is not watched.
+#[test]
+fn particle_scale_noise_is_warned_without_stabilisation() {
+    let dir = crate::check::unique_temp_dir("noise-warning").unwrap();
+    let never = AtomicBool::new(false);
+    let run = |text: String, tag: &str| {
+        let scene = dir.join(format!("{tag}.toml"));
+        fs::write(&scene, text).unwrap();
+        let out = dir.join(tag);
+        run_scene(&scene, &out, false, &never, None).unwrap();
+        let m = fs::read_to_string(out.join("block/metrics.json")).unwrap();
+        serde_json::from_str::<serde_json::Value>(&m).unwrap()
+    };
+    let odd = "sin(PI * x / 1e-6) * sin(PI * y / 1e-6)";
+    let m = run(block(odd, false), "odd");
+    assert!(m["velocity_noise_warning_time"].as_f64().is_some(), "{m}");
+    assert!(
+        m["velocity_noise_ratio_max"].as_f64().unwrap() > NOISE_WARN_RATIO,
+        "{m}"
+    );
+    let m = run(block("0.1 * cos(PI * x / 16e-6)", false), "smooth");
+    assert!(m["velocity_noise_warning_time"].is_null(), "{m}");
+    assert!(
+        m["velocity_noise_ratio_max"].as_f64().unwrap() < NOISE_WARN_RATIO,
+        "{m}"
+    );
+    let m = run(block(odd, true), "stabilised");
+    assert!(m["velocity_noise_ratio_max"].is_null(), "{m}");
+    let _ = fs::remove_dir_all(&dir);
+}
