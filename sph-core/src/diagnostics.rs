@@ -25,6 +25,8 @@ pub struct Diagnostics {
     pub penalty_energy: f64,
     /// Energy stored in the hourglass control (part of the internal energy).
     pub hourglass_energy: f64,
+    /// Times the hourglass control's reference was renewed (`reset_strain`, METHOD.md §10.4).
+    pub hourglass_resets: u64,
     /// Linear momentum `sum m v` (padded to 3 components).
     pub momentum: [f64; 3],
     /// Angular momentum `sum m x x v` about the origin (3 components; 2D: only z).

@@ -176,6 +176,26 @@ impl<const D: usize> HourglassControl<D> {
         self.energy.iter().sum()
     }
 
+    /// The largest Green strain `|1/2 (F_i^T F_i - I)|` (Frobenius norm) of any particle at
+    /// positions `x` (reference order), `F_i` the deformation gradient since the reference:
+    /// zero for rigid motions, so only deformation renews the reference (METHOD.md §10.4).
+    pub fn strain_max(&self, x: &[Vect<D>], domain: &Domain<D>) -> f64 {
+        let nl = &self.nl;
+        let gv0 = &self.gv0;
+        (0..nl.len())
+            .into_par_iter()
+            .map(|i| {
+                let off = nl.offsets[i];
+                let mut f = Mat::<D>::zeros();
+                for (k, &j) in nl.of(i).iter().enumerate() {
+                    let d = domain.delta(&x[i], &x[j as usize]);
+                    f.ger(1.0, &d, &gv0[off + k], 1.0);
+                }
+                (0.5 * (f.transpose() * f - Mat::<D>::identity())).norm()
+            })
+            .reduce(|| 0.0, f64::max)
+    }
+
     /// Follow a re-sort of the particles (`new[k] = old[perm[k]]`, `inv[perm[k]] = k`): the
     /// reference data move with their particles and keep each particle's pair order and each
     /// transposed segment's order, so forces and powers are bit-identical to those computed

@@ -18,6 +18,7 @@ pub fn solver_config(scene: &Scene) -> SolverConfig {
         viscosity: scene.viscosity,
         contact: scene.contact,
         hourglass: scene.hourglass,
+        hourglass_reset_strain: scene.hourglass_reset_strain,
         neighbour_skin: scene.discretisation.neighbour_skin,
         isolated: scene.time.isolated,
         max_steps: scene.time.max_steps,

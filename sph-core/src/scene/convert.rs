@@ -433,7 +433,8 @@ impl Ctx<'_> {
             time,
             viscosity: raw.viscosity,
             contact: raw.contact.and_then(|c| c.mode).unwrap_or_default(),
-            hourglass: raw.stabilisation.and_then(|s| s.hourglass),
+            hourglass: raw.stabilisation.as_ref().and_then(|s| s.hourglass),
+            hourglass_reset_strain: raw.stabilisation.as_ref().and_then(|s| s.reset_strain),
             materials,
             bodies,
             groups,
@@ -531,6 +532,27 @@ mod tests {
         let mut bad = s.clone();
         bad.hourglass = Some(f64::NAN);
         assert_eq!(bad.validate().unwrap_err().field, "stabilisation.hourglass");
+        // The reset strain renews the hourglass reference: positive, and only with it.
+        let s = parse(&edit(
+            "[time]",
+            "[stabilisation]\nhourglass = 0.1\nreset_strain = 0.05\n[time]",
+        ))
+        .unwrap();
+        assert_eq!(crate::run::solver_config(&s).hourglass_reset_strain, Some(0.05));
+        for (text, reason) in [
+            (
+                "[stabilisation]\nreset_strain = 0.05\n[time]",
+                "needs `hourglass`",
+            ),
+            (
+                "[stabilisation]\nhourglass = 0.1\nreset_strain = 0.0\n[time]",
+                "> 0",
+            ),
+        ] {
+            let e = parse(&edit("[time]", text)).unwrap_err();
+            assert_eq!(e.field, "stabilisation.reset_strain", "{e}");
+            assert!(e.reason.contains(reason), "{e}");
+        }
     }
 
     /// `[output] checkpoint_every` is off by default, read as given, and must be positive.

@@ -110,6 +110,10 @@ pub struct Scene {
     /// (`SolverConfig::hourglass`, see [`crate::hourglass`]); `None` (key or table absent) =
     /// off. Finite and `>= 0` (`0` runs the control's bookkeeping with no force).
     pub hourglass: Option<f64>,
+    /// `[stabilisation] reset_strain`: renew the hourglass reference when a particle's Green
+    /// strain since the reference exceeds this (`SolverConfig::hourglass_reset_strain`);
+    /// `None` = never. Finite and `> 0`, only with `hourglass`.
+    pub hourglass_reset_strain: Option<f64>,
     /// `[[materials]]`, in file order (a particle's material id indexes this list).
     pub materials: Vec<SceneMaterial>,
     /// `[[bodies]]`, in file order (a particle's body id indexes this list).

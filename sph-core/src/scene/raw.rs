@@ -95,6 +95,7 @@ pub(super) struct RawContact {
 #[serde(deny_unknown_fields)]
 pub(super) struct RawStabilisation {
     pub(super) hourglass: Option<f64>,
+    pub(super) reset_strain: Option<f64>,
 }
 
 #[derive(Deserialize)]

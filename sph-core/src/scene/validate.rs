@@ -288,6 +288,15 @@ impl Scene {
         if let Some(alpha) = self.hourglass {
             non_negative(alpha).map_err(|r| e("stabilisation.hourglass", r))?;
         }
+        if let Some(strain) = self.hourglass_reset_strain {
+            positive(strain).map_err(|r| e("stabilisation.reset_strain", r))?;
+            if self.hourglass.is_none() {
+                return Err(e(
+                    "stabilisation.reset_strain",
+                    "renews the hourglass reference: needs `hourglass`".into(),
+                ));
+            }
+        }
 
         if self.materials.is_empty() {
             return Err(e(

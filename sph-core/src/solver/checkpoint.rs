@@ -32,7 +32,8 @@ use crate::linalg::{Mat, Vect};
 /// The first bytes of a checkpoint file.
 pub const MAGIC: &[u8; 8] = b"SPHCKPT\0";
 /// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 2;
+/// Version 3: the hourglass package also saves its per-particle moduli and reset count.
+pub const FORMAT_VERSION: u32 = 3;
 /// Bytes before the payload: magic, version, payload length, payload hash.
 const PREAMBLE: usize = 8 + 4 + 8 + 8;
 

@@ -123,6 +123,10 @@ pub struct SolverConfig {
     pub contact_penalty: f64,
     /// Hourglass control coefficient `alpha` (see `hourglass`); `None`: off.
     pub hourglass: Option<f64>,
+    /// Renew the hourglass control's reference configuration whenever the largest Green
+    /// strain `|1/2 (F^T F - I)|` of any particle since the reference exceeds this (METHOD.md
+    /// §10.4); `None`: the reference is the initial state for the whole run.
+    pub hourglass_reset_strain: Option<f64>,
     /// Neighbour-search skin (`neighbours::VerletLists`): candidates are searched with the
     /// supports enlarged by `1 + neighbour_skin` and filtered every step until a bound on
     /// the motion and the change of the smoothing tensors says they may miss a neighbour.
@@ -157,6 +161,7 @@ impl Default for SolverConfig {
             stall_steps: 1e9,
             contact_penalty: 1.0,
             hourglass: None,
+            hourglass_reset_strain: None,
             neighbour_skin: 0.15,
             isolated: IsolatedParticles::Stop,
             last_good_every: 10,

@@ -352,6 +352,38 @@ fn hourglass_control_keeps_the_budget_exact() {
     }
 }
 
+/// Renewing the hourglass reference (METHOD.md §10.4) keeps energy and momenta exact, happens
+/// when the strain since the reference passes the limit, and changes nothing when it never
+/// does (bit-identical to the fixed reference).
+#[test]
+fn hourglass_reference_renewal_keeps_the_budget_exact() {
+    let run = |reset: Option<f64>| {
+        let cfg = SolverConfig {
+            hourglass: Some(0.1),
+            hourglass_reset_strain: reset,
+            ..Default::default()
+        };
+        let mut s = block::<2>(10, material::paper_steel(), cfg);
+        let d0 = s.diagnostics();
+        let mut e_err: f64 = 0.0;
+        for _ in 0..80 {
+            s.step().unwrap();
+            let d = s.diagnostics();
+            e_err = e_err.max((d.total - d0.total).abs() / d0.kinetic);
+        }
+        (s.diagnostics().hourglass_resets, e_err, s.state_bits())
+    };
+    let (resets, e, bits) = run(Some(1e-4));
+    assert!(resets > 2, "the reference is renewed: {resets}");
+    assert!(e < 1e-10, "{e}");
+    let (never, _, bits_never) = run(Some(1e3));
+    let (_, _, bits_fixed) = run(None);
+    assert_eq!(never, 0);
+    assert_eq!(bits_never, bits_fixed, "a limit never reached changes nothing");
+    assert_ne!(bits, bits_fixed);
+    eprintln!("renewals {resets}, energy {e:.2e}");
+}
+
 #[test]
 fn elastic_constant_scalar_single_body_allocates_no_optional_fields() {
     let cfg = SolverConfig {

@@ -1,7 +1,9 @@
 //! Hourglass control as a package (the numerics are in [`crate::hourglass`], METHOD.md §10):
 //! its reference pair data follow the particles on every re-sort (no private particle
 //! order), its forces are added after `-L^T(V sigma)`, and its power is booked into the
-//! internal energy per half kick, so the stored hourglass energy is part of `u`.
+//! internal energy per half kick, so the stored hourglass energy is part of `u`. With a reset
+//! strain, the reference configuration is renewed at the current state whenever a particle's
+//! Green strain since the reference exceeds it (METHOD.md §10.4).
 
 use rayon::prelude::*;
 
@@ -16,6 +18,11 @@ use crate::solver::State;
 /// The hourglass-control package.
 pub struct Hourglass<const D: usize> {
     alpha: f64,
+    reset_strain: Option<f64>,
+    /// Per particle (current order): the modulus `M_i` of the stiffness.
+    modulus: Vec<f64>,
+    /// References renewed so far.
+    resets: u64,
     control: Option<HourglassControl<D>>,
     /// Power before (`pa`) and after (`pb`) the current half kick.
     pa: Vec<f64>,
@@ -24,10 +31,14 @@ pub struct Hourglass<const D: usize> {
 }
 
 impl<const D: usize> Hourglass<D> {
-    /// With coefficient `alpha`; the reference data are built at registration.
-    pub fn new(alpha: f64) -> Self {
+    /// With coefficient `alpha` and an optional reset strain; the reference data are built at
+    /// registration.
+    pub fn new(alpha: f64, reset_strain: Option<f64>) -> Self {
         Self {
             alpha,
+            reset_strain,
+            modulus: Vec::new(),
+            resets: 0,
             control: None,
             pa: Vec::new(),
             pb: Vec::new(),
@@ -42,10 +53,16 @@ impl<const D: usize> Package<D> for Hourglass<D> {
     }
 
     fn summary(&self) -> String {
-        format!(
-            "hourglass control over the reference configuration, alpha = {}",
-            self.alpha
-        )
+        match self.reset_strain {
+            None => format!(
+                "hourglass control over the initial configuration, alpha = {}",
+                self.alpha
+            ),
+            Some(s) => format!(
+                "hourglass control, alpha = {}, reference renewed at Green strain {s}",
+                self.alpha
+            ),
+        }
     }
 
     /// The reference configuration is the state at registration; the modulus is the shear
@@ -73,11 +90,30 @@ impl<const D: usize> Package<D> for Hourglass<D> {
             domain,
             self.alpha,
         ));
+        self.modulus = modulus;
         self.pa = vec![0.0; p.len()];
         self.pb = vec![0.0; p.len()];
     }
 
+    /// With a reset strain, the reference is renewed here, before the forces, when the strain
+    /// since it exceeds the limit: the new reference has no mismatch, so its force is zero and
+    /// the stored energy stays in `u` as heat. The budget stays exact: the compatible update
+    /// books the power of whatever force the kick applies.
     fn add_forces(&mut self, state: &State<D>, ctx: &Ctx<'_, D>, force: &mut [Vect<D>]) {
+        if let (Some(limit), Some(hg)) = (self.reset_strain, &self.control) {
+            if hg.strain_max(&state.particles.x, ctx.domain) > limit {
+                let p = &state.particles;
+                self.control = Some(HourglassControl::new(
+                    &p.x,
+                    &p.volumes(),
+                    &p.g,
+                    &self.modulus,
+                    ctx.domain,
+                    self.alpha,
+                ));
+                self.resets += 1;
+            }
+        }
         if let Some(hg) = &mut self.control {
             self.energy = hg.add_forces(&state.particles.x, ctx.domain, force);
         }
@@ -106,22 +142,25 @@ impl<const D: usize> Package<D> for Hourglass<D> {
         if let Some(hg) = &mut self.control {
             hg.permute(perm, inv);
         }
+        crate::sfc::apply_permutation(&mut self.modulus, perm);
         crate::sfc::apply_permutation(&mut self.pa, perm);
         crate::sfc::apply_permutation(&mut self.pb, perm);
     }
 
     fn diagnostics(&self, _state: &State<D>, d: &mut Diagnostics) {
         d.hourglass_energy = self.energy;
+        d.hourglass_resets = self.resets;
     }
 
     /// The reference pair data (in the current particle order) and the stored energy; the
     /// powers `pa`, `pb` are recomputed in every half kick before they are read.
     fn save_state(&self) -> Result<Vec<u8>, String> {
-        postcard::to_stdvec(&(&self.control, self.energy)).map_err(|e| e.to_string())
+        postcard::to_stdvec(&(&self.control, self.energy, &self.modulus, self.resets))
+            .map_err(|e| e.to_string())
     }
 
     fn load_state(&mut self, state: &State<D>, _materials: &[Material], bytes: &[u8]) -> Result<(), String> {
-        let (control, energy): (Option<HourglassControl<D>>, f64) =
+        let (control, energy, modulus, resets): (Option<HourglassControl<D>>, f64, Vec<f64>, u64) =
             postcard::from_bytes(bytes).map_err(|e| e.to_string())?;
         let n = state.particles.len();
         if control.as_ref().is_some_and(|c| c.len() != n) {
@@ -129,8 +168,15 @@ impl<const D: usize> Package<D> for Hourglass<D> {
                 "hourglass reference data for another particle count (expected {n})"
             ));
         }
+        if modulus.len() != n {
+            return Err(format!(
+                "hourglass moduli for another particle count (expected {n})"
+            ));
+        }
         self.control = control;
         self.energy = energy;
+        self.modulus = modulus;
+        self.resets = resets;
         self.pa = vec![0.0; n];
         self.pb = vec![0.0; n];
         Ok(())

@@ -226,7 +226,10 @@ impl<const D: usize> Plan<D> {
             packages.push(Box::new(s));
         }
         if let Some(alpha) = config.hourglass {
-            packages.push(Box::new(hourglass::Hourglass::new(alpha)));
+            packages.push(Box::new(hourglass::Hourglass::new(
+                alpha,
+                config.hourglass_reset_strain,
+            )));
         }
         let p = &state.particles;
         let multi_body = p.body.iter().any(|&b| b != p.body[0]);
