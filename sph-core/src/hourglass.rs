@@ -59,6 +59,24 @@ impl<const D: usize> HourglassControl<D> {
         domain: &Domain<D>,
         alpha: f64,
     ) -> Self {
+        Self::new_weighted(x, vol, vol, g, modulus, domain, alpha)
+    }
+
+    /// As [`HourglassControl::new`], with the neighbour weights of the stiffness
+    /// `kappa_ij = alpha M_i V_i (A_j W0_ij) / |X_ij|^2` given apart from the volumes `vol` of
+    /// the operator: the `A_j` must make `sum_j A_j W0_ij` a partition of unity, so that
+    /// `E_hg` is an energy density times `V_i`. In Cartesian geometry `A = vol`; in RZ the
+    /// volumes are per radian (`V = r A`) and `A` is the meridional area `V / r` (METHOD.md
+    /// §16.3).
+    pub fn new_weighted(
+        x: &[Vect<D>],
+        vol: &[f64],
+        neighbour_vol: &[f64],
+        g: &[Mat<D>],
+        modulus: &[f64],
+        domain: &Domain<D>,
+        alpha: f64,
+    ) -> Self {
         let op = crate::operator::build_from_tensors(
             x,
             vol,
@@ -81,7 +99,7 @@ impl<const D: usize> HourglassControl<D> {
                 xref.push(d);
                 let r2 = d.norm_squared();
                 kappa.push(if r2 > 0.0 {
-                    alpha * modulus[i] * vol[i] * vol[j] * tk.w(&k, &d) / r2
+                    alpha * modulus[i] * vol[i] * neighbour_vol[j] * tk.w(&k, &d) / r2
                 } else {
                     0.0
                 });
@@ -277,6 +295,38 @@ mod tests {
     use crate::testsets::{box_set, Distribution};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    /// In RZ the volumes are per radian (`V = r A`); with the meridional areas as the
+    /// neighbour weights, a block far from the axis stores `r` times the plane energy of the
+    /// same in-plane pattern (an energy density times the per-radian volume). With the
+    /// per-radian volumes in both places it would store `r^2` times as much: a stiffness
+    /// wrong by a factor `r` in metres.
+    #[test]
+    fn rz_weights_give_the_per_radian_energy_of_the_plane_pattern() {
+        let set = box_set::<2>(10, 1.3, Distribution::Lattice, 0);
+        let n = set.x.len();
+        let modulus = vec![1.0; n];
+        let d = Domain::open();
+        let r0 = 100.0;
+        let xr: Vec<Vect<2>> = set.x.iter().map(|p| p + Vect::<2>::new(r0, 0.0)).collect();
+        let vr: Vec<f64> = set.vol.iter().zip(&xr).map(|(v, x)| v * x[0]).collect();
+        let odd = |x: &[Vect<2>], base: &[Vect<2>]| -> Vec<Vect<2>> {
+            x.iter()
+                .zip(base)
+                .map(|(p, b)| {
+                    let s = ((b[0] * 10.0).floor() + (b[1] * 10.0).floor()) as i64 % 2;
+                    p + Vect::<2>::new(0.0, if s == 0 { 1e-3 } else { -1e-3 })
+                })
+                .collect()
+        };
+        let mut plane = HourglassControl::new(&set.x, &set.vol, &set.g, &modulus, &d, 0.1);
+        let mut rz = HourglassControl::new_weighted(&xr, &vr, &set.vol, &set.g, &modulus, &d, 0.1);
+        let mut f = vec![Vect::<2>::zeros(); n];
+        let e_plane = plane.add_forces(&odd(&set.x, &set.x), &d, &mut f);
+        let e_rz = rz.add_forces(&odd(&xr, &set.x), &d, &mut f);
+        let ratio = e_rz / (r0 * e_plane);
+        assert!((ratio - 1.0).abs() < 0.01, "{ratio}");
+    }
 
     #[test]
     fn vanishes_on_affine_motion_and_is_the_gradient_of_its_energy() {

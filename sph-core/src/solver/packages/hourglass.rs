@@ -18,6 +18,8 @@ use crate::solver::State;
 /// The hourglass-control package.
 pub struct Hourglass<const D: usize> {
     alpha: f64,
+    /// RZ: the stiffness's neighbour weights are meridional areas (`HourglassControl::new_weighted`).
+    axisymmetric: bool,
     reset_strain: Option<f64>,
     /// Per particle (current order): the modulus `M_i` of the stiffness.
     modulus: Vec<f64>,
@@ -33,9 +35,10 @@ pub struct Hourglass<const D: usize> {
 impl<const D: usize> Hourglass<D> {
     /// With coefficient `alpha` and an optional reset strain; the reference data are built at
     /// registration.
-    pub fn new(alpha: f64, reset_strain: Option<f64>) -> Self {
+    pub fn new(alpha: f64, reset_strain: Option<f64>, axisymmetric: bool) -> Self {
         Self {
             alpha,
+            axisymmetric,
             reset_strain,
             modulus: Vec::new(),
             resets: 0,
@@ -44,6 +47,19 @@ impl<const D: usize> Hourglass<D> {
             pb: Vec::new(),
             energy: 0.0,
         }
+    }
+}
+
+impl<const D: usize> Hourglass<D> {
+    /// The control over the current state as its reference.
+    fn reference(&self, p: &crate::particles::Particles<D>, domain: &Domain<D>) -> HourglassControl<D> {
+        let vol = p.volumes();
+        let area: Vec<f64> = if self.axisymmetric {
+            vol.iter().zip(&p.x).map(|(v, x)| v / x[0]).collect()
+        } else {
+            vol.clone()
+        };
+        HourglassControl::new_weighted(&p.x, &vol, &area, &p.g, &self.modulus, domain, self.alpha)
     }
 }
 
@@ -82,15 +98,8 @@ impl<const D: usize> Package<D> for Hourglass<D> {
                 }
             })
             .collect();
-        self.control = Some(HourglassControl::new(
-            &p.x,
-            &p.volumes(),
-            &p.g,
-            &modulus,
-            domain,
-            self.alpha,
-        ));
         self.modulus = modulus;
+        self.control = Some(self.reference(p, domain));
         self.pa = vec![0.0; p.len()];
         self.pb = vec![0.0; p.len()];
     }
@@ -102,15 +111,7 @@ impl<const D: usize> Package<D> for Hourglass<D> {
     fn add_forces(&mut self, state: &State<D>, ctx: &Ctx<'_, D>, force: &mut [Vect<D>]) {
         if let (Some(limit), Some(hg)) = (self.reset_strain, &self.control) {
             if hg.strain_max(&state.particles.x, ctx.domain) > limit {
-                let p = &state.particles;
-                self.control = Some(HourglassControl::new(
-                    &p.x,
-                    &p.volumes(),
-                    &p.g,
-                    &self.modulus,
-                    ctx.domain,
-                    self.alpha,
-                ));
+                self.control = Some(self.reference(&state.particles, ctx.domain));
                 self.resets += 1;
             }
         }

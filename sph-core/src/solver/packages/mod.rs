@@ -229,6 +229,7 @@ impl<const D: usize> Plan<D> {
             packages.push(Box::new(hourglass::Hourglass::new(
                 alpha,
                 config.hourglass_reset_strain,
+                config.geometry == super::Geometry::Axisymmetric,
             )));
         }
         let p = &state.particles;
