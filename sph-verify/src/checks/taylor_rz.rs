@@ -6,6 +6,12 @@
 //! Foulk et al. 2021): length 21.42-21.48 mm, radius 7.11-7.29 mm. The 3D runs of
 //! `taylor_anvil` at the same dx are the cross-check.
 //!
+//! The stabilisation study ([`Stab`], METHOD.md §10.4): the constant-scalar runs at
+//! `Plan::stabilised` are repeated with hourglass control over the initial configuration and
+//! with its reference renewed; the renewed control must change length, radius and peak
+//! plastic strain by at most [`STAB_BOUNDS`] at the finest of them (required at Standard and
+//! Full), the fixed one is reported.
+//!
 //! The check is a declarative study: [`plan`] lists the jobs per tier, [`run_job`] gives one
 //! typed [`Row`] per job, `criteria` judges the rows (required criteria decide the verdict,
 //! findings are reported), and the report is generated from the rows.
@@ -65,7 +71,38 @@ pub enum Geom {
     ThreeD,
 }
 
-/// One run: geometry, smoothing, `dx = R0 / n`.
+/// Hourglass stabilisation of a run (METHOD.md §10).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Stab {
+    /// None (the refinement runs).
+    #[default]
+    Off,
+    /// Hourglass control over the initial configuration, `alpha` = [`STAB_ALPHA`].
+    Fixed,
+    /// The same with the reference renewed at Green strain [`STAB_RESET_STRAIN`] (§10.4).
+    Renewed,
+}
+
+impl Stab {
+    /// Name in tables and metrics.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stab::Off => "off",
+            Stab::Fixed => "hourglass",
+            Stab::Renewed => "hourglass_renewed",
+        }
+    }
+}
+
+/// Hourglass-control coefficient of the stabilisation study.
+pub const STAB_ALPHA: f64 = 0.1;
+/// Reset strain of the renewed-reference runs.
+pub const STAB_RESET_STRAIN: f64 = 0.05;
+/// Bounds on the change the stabilisation may make (issue: length, radius, peak plastic
+/// strain), against the unstabilised run at the same resolution.
+pub const STAB_BOUNDS: (f64, f64, f64) = (0.01, 0.02, 0.05);
+
+/// One run: geometry, smoothing, `dx = R0 / n`, stabilisation.
 #[derive(Clone, Copy, Debug)]
 pub struct Job {
     /// Geometry.
@@ -74,14 +111,19 @@ pub struct Job {
     pub smoothing: SmoothingKind,
     /// `R0 / dx`.
     pub n: usize,
+    /// Stabilisation (off in the refinement and cross-check runs).
+    pub stab: Stab,
 }
 
 impl Job {
     fn dx(&self) -> f64 {
         R0 / self.n as f64
     }
-    fn model(&self) -> &'static str {
-        self.smoothing.name()
+    fn model(&self) -> String {
+        match self.stab {
+            Stab::Off => self.smoothing.name().to_string(),
+            st => format!("{} + {}", self.smoothing.name(), st.name()),
+        }
     }
     /// Rough cost (particle-steps): particles ~ n^2 (RZ) or n^3 (3D), steps ~ n, and the
     /// tensor's collapsing step.
@@ -95,7 +137,7 @@ impl Job {
             SmoothingKind::Tensor => 15.0,
             SmoothingKind::TensorLimited => 3.0,
             _ => 1.0,
-        }
+        } * if self.stab == Stab::Off { 1.0 } else { 2.0 }
     }
 }
 
@@ -135,6 +177,9 @@ pub struct Plan {
     /// The validation (extrapolated target) is required at this tier; at Quick the check is
     /// a smoke test (energy and completion only).
     pub validate: bool,
+    /// Constant-scalar RZ resolutions run again with each stabilisation ([`Stab`]): what it
+    /// changes against the unstabilised run at the same dx.
+    pub stabilised: Vec<usize>,
 }
 
 /// The plan of a tier.
@@ -145,11 +190,13 @@ pub fn plan(tier: Tier) -> Plan {
             rz: vec![(ConstantScalar, vec![4, 8])],
             cross_3d: vec![],
             validate: false,
+            stabilised: vec![4],
         },
         Tier::Standard => Plan {
             rz: vec![(ConstantScalar, vec![8, 16, 32]), (Tensor, vec![8])],
             cross_3d: vec![4],
             validate: true,
+            stabilised: vec![8, 16],
         },
         Tier::Full => Plan {
             rz: vec![
@@ -159,6 +206,7 @@ pub fn plan(tier: Tier) -> Plan {
             ],
             cross_3d: vec![4, 8],
             validate: true,
+            stabilised: vec![8, 16, 32],
         },
     }
 }
@@ -171,6 +219,7 @@ fn jobs(plan: &Plan) -> Vec<Job> {
                 geom: Geom::Rz,
                 smoothing: *smoothing,
                 n,
+                stab: Stab::Off,
             });
         }
     }
@@ -180,13 +229,37 @@ fn jobs(plan: &Plan) -> Vec<Job> {
                 geom,
                 smoothing: SmoothingKind::ConstantScalar,
                 n,
+                stab: Stab::Off,
             };
-            if !v
-                .iter()
-                .any(|j: &Job| j.geom == geom && j.n == n && j.smoothing == job.smoothing)
-            {
+            if !v.iter().any(|j: &Job| {
+                j.geom == geom && j.n == n && j.smoothing == job.smoothing && j.stab == Stab::Off
+            }) {
                 v.push(job);
             }
+        }
+    }
+    for &n in &plan.stabilised {
+        for stab in [Stab::Fixed, Stab::Renewed] {
+            v.push(Job {
+                geom: Geom::Rz,
+                smoothing: SmoothingKind::ConstantScalar,
+                n,
+                stab,
+            });
+        }
+        // The unstabilised run to compare with, if the refinement does not hold it.
+        if !v.iter().any(|j| {
+            j.geom == Geom::Rz
+                && j.n == n
+                && j.smoothing == SmoothingKind::ConstantScalar
+                && j.stab == Stab::Off
+        }) {
+            v.push(Job {
+                geom: Geom::Rz,
+                smoothing: SmoothingKind::ConstantScalar,
+                n,
+                stab: Stab::Off,
+            });
         }
     }
     v
@@ -205,6 +278,14 @@ fn scene_of(job: &Job) -> Result<Scene, String> {
             max_aspect_ratio: Some(LIMITED_ASPECT),
             ..Default::default()
         });
+    }
+    match job.stab {
+        Stab::Off => {}
+        Stab::Fixed => s.hourglass = Some(STAB_ALPHA),
+        Stab::Renewed => {
+            s.hourglass = Some(STAB_ALPHA);
+            s.hourglass_reset_strain = Some(STAB_RESET_STRAIN);
+        }
     }
     s.time.end = T_END;
     s.time.output_every = None;
@@ -293,7 +374,9 @@ fn model_results(plan: &Plan, runs: &[(Job, Row)]) -> Vec<ModelResult> {
                 .iter()
                 .filter_map(|&n| {
                     runs.iter()
-                        .find(|(j, _)| j.geom == Geom::Rz && j.smoothing == *smoothing && j.n == n)
+                        .find(|(j, _)| {
+                            j.geom == Geom::Rz && j.smoothing == *smoothing && j.n == n && j.stab == Stab::Off
+                        })
                         .map(|(_, r)| r)
                 })
                 .collect();
@@ -336,6 +419,7 @@ fn criteria(plan: &Plan, runs: &[(Job, Row)], models: &[ModelResult]) -> Vec<Cri
         complete.then_some(e_max),
         ENERGY_TOL,
     ));
+    c.extend(stab_criteria(plan, runs));
     if !plan.validate {
         return c;
     }
@@ -394,6 +478,7 @@ fn criteria(plan: &Plan, runs: &[(Job, Row)], models: &[ModelResult]) -> Vec<Cri
                     j.geom == g
                         && j.n == n
                         && j.smoothing == SmoothingKind::ConstantScalar
+                        && j.stab == Stab::Off
                         && r.error.is_none()
                 })
                 .map(|(_, r)| r)
@@ -415,6 +500,68 @@ fn criteria(plan: &Plan, runs: &[(Job, Row)], models: &[ModelResult]) -> Vec<Cri
             diff(|r| r.radius),
             RZ_VS_3D_TOL,
         ));
+    }
+    c
+}
+
+/// The changes `(length, radius, peak plastic strain)` a stabilisation makes at `R0/dx = n`,
+/// relative to the unstabilised constant-scalar run there (`None` if either run failed).
+fn stab_change(runs: &[(Job, Row)], n: usize, stab: Stab) -> Option<(f64, f64, f64)> {
+    let find = |st: Stab| {
+        runs.iter()
+            .find(|(j, r)| {
+                j.geom == Geom::Rz
+                    && j.smoothing == SmoothingKind::ConstantScalar
+                    && j.n == n
+                    && j.stab == st
+                    && r.error.is_none()
+            })
+            .map(|(_, r)| r)
+    };
+    let (a, b) = (find(Stab::Off)?, find(stab)?);
+    let rel = |x: f64, y: f64| (y - x) / x;
+    Some((
+        rel(a.length, b.length),
+        rel(a.radius, b.radius),
+        rel(a.eps_p_max, b.eps_p_max),
+    ))
+}
+
+/// The stabilisation study at the finest stabilised resolution: the renewed-reference
+/// hourglass control (the proposed stabilisation, METHOD.md §10.4) must change length,
+/// radius and peak plastic strain by at most [`STAB_BOUNDS`] (required at Standard and Full,
+/// a finding at Quick); the fixed reference's changes are findings.
+fn stab_criteria(plan: &Plan, runs: &[(Job, Row)]) -> Vec<Criterion> {
+    let mut c = Vec::new();
+    let Some(&n) = plan.stabilised.last() else {
+        return c;
+    };
+    for (stab, prefix) in [(Stab::Renewed, "stabilised"), (Stab::Fixed, "hourglass_fixed")] {
+        let w = if stab == Stab::Renewed && plan.validate {
+            Weight::Required
+        } else {
+            Weight::Finding
+        };
+        let ch = stab_change(runs, n, stab);
+        for (k, (q, bound)) in [
+            ("length", STAB_BOUNDS.0),
+            ("radius", STAB_BOUNDS.1),
+            ("eps_p", STAB_BOUNDS.2),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            c.push(Criterion::new(
+                w,
+                format!("{prefix}_taylor_{q}_change"),
+                format!(
+                    "|change| of the {q} by {} at R0/dx = {n} (constant scalar)",
+                    stab.name()
+                ),
+                ch.map(|t| [t.0, t.1, t.2][k].abs()),
+                bound,
+            ));
+        }
     }
     c
 }
@@ -570,6 +717,43 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckReport {
         ],
         &rows_md,
     ));
+    if !plan.stabilised.is_empty() {
+        rep.md(format!(
+            "\n## Stabilisation\n\nConstant scalar, hourglass control alpha = {STAB_ALPHA} over \
+             the initial configuration (`hourglass`) and with the reference renewed at Green strain \
+             {STAB_RESET_STRAIN} (`hourglass_renewed`, METHOD.md §10.4), against no stabilisation \
+             at the same R0/dx (changes in %; bounds {} / {} / {} % for length / radius / peak \
+             plastic strain).\n\n",
+            100.0 * STAB_BOUNDS.0,
+            100.0 * STAB_BOUNDS.1,
+            100.0 * STAB_BOUNDS.2
+        ));
+        let mut rows_s = Vec::new();
+        for &n in &plan.stabilised {
+            for stab in [Stab::Fixed, Stab::Renewed] {
+                let pct =
+                    |x: Option<f64>| x.map_or_else(|| "failed".into(), |v| format!("{:+.2}", 100.0 * v));
+                let ch = stab_change(runs, n, stab);
+                rows_s.push(vec![
+                    n.to_string(),
+                    stab.name().to_string(),
+                    pct(ch.map(|t| t.0)),
+                    pct(ch.map(|t| t.1)),
+                    pct(ch.map(|t| t.2)),
+                ]);
+            }
+        }
+        rep.md(md_table(
+            &[
+                "R0/dx",
+                "stabilisation",
+                "length (%)",
+                "radius (%)",
+                "peak eps_p (%)",
+            ],
+            &rows_s,
+        ));
+    }
     rep.md("\n## Runs\n");
     let header = [
         "geometry",
@@ -620,7 +804,7 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckReport {
         let f = |x: f64| if ok { fmt_num(x) } else { "failed".into() };
         md_rows.push(vec![
             geom.into(),
-            j.model().into(),
+            j.model(),
             j.n.to_string(),
             r.particles.to_string(),
             r.steps.to_string(),
@@ -659,7 +843,9 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckReport {
             .map(|(s, _)| {
                 let pts = runs
                     .iter()
-                    .filter(|(j, r)| j.geom == Geom::Rz && j.smoothing == *s && r.error.is_none())
+                    .filter(|(j, r)| {
+                        j.geom == Geom::Rz && j.smoothing == *s && j.stab == Stab::Off && r.error.is_none()
+                    })
                     .map(|(j, r)| (x(j, r), q(r)))
                     .collect();
                 Series::new(s.name(), pts)
@@ -712,7 +898,9 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckReport {
             .map(|(sm, _)| {
                 let pts = runs
                     .iter()
-                    .filter(|(j, r)| j.geom == Geom::Rz && j.smoothing == *sm && r.error.is_none())
+                    .filter(|(j, r)| {
+                        j.geom == Geom::Rz && j.smoothing == *sm && j.stab == Stab::Off && r.error.is_none()
+                    })
                     .map(|(_, r)| (r.wall, rel_err(q(r), reference)))
                     .collect();
                 Series::new(sm.name(), pts)
@@ -757,6 +945,7 @@ mod tests {
                         geom: Geom::Rz,
                         smoothing: SmoothingKind::ConstantScalar,
                         n,
+                        stab: Stab::Off,
                     },
                     row(l, r),
                 )
@@ -769,6 +958,7 @@ mod tests {
             rz: vec![(SmoothingKind::ConstantScalar, ns)],
             cross_3d: vec![],
             validate: true,
+            stabilised: vec![],
         }
     }
 
@@ -799,6 +989,42 @@ mod tests {
         assert!(!all_required_met(&c));
         let energy = c.iter().find(|c| c.name == "rz_energy_drift_max").unwrap();
         assert!(energy.value.is_none());
+    }
+
+    #[test]
+    fn a_stabilisation_that_changes_the_radius_by_more_than_its_bound_fails() {
+        let mut runs = scalar_runs(&[(8, 21.0, 7.0)]);
+        let job = |stab| Job {
+            geom: Geom::Rz,
+            smoothing: SmoothingKind::ConstantScalar,
+            n: 8,
+            stab,
+        };
+        runs.push((job(Stab::Renewed), row(21.1, 7.1)));
+        runs.push((job(Stab::Fixed), row(21.2, 6.0)));
+        let p = Plan {
+            stabilised: vec![8],
+            ..plan_of(vec![8])
+        };
+        let c = stab_criteria(&p, &runs);
+        let get = |name: &str| c.iter().find(|c| c.name == name).unwrap();
+        // Renewed: length +0.48 %, radius +1.4 %: within 1 % / 2 %.
+        assert!(get("stabilised_taylor_length_change").met());
+        assert!(get("stabilised_taylor_radius_change").met());
+        assert_eq!(get("stabilised_taylor_radius_change").weight, Weight::Required);
+        // Fixed: radius -14 %: reported, not met.
+        let fixed = get("hourglass_fixed_taylor_radius_change");
+        assert!(!fixed.met() && fixed.weight == Weight::Finding);
+        runs[1].0.stab = Stab::Off;
+        runs[1].1.radius = 9e-3;
+        runs.retain(|(j, _)| j.stab != Stab::Renewed || j.n != 8);
+        let c = stab_criteria(&p, &runs);
+        assert!(c
+            .iter()
+            .find(|c| c.name == "stabilised_taylor_radius_change")
+            .unwrap()
+            .value
+            .is_none());
     }
 
     #[test]
