@@ -13,6 +13,7 @@
 use plotters::coord::ranged1d::{AsRangedCoord, DefaultFormatting, KeyPointHint, Ranged, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
@@ -35,21 +36,45 @@ impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotE
     }
 }
 
-/// One labelled data series.
+/// What a [`Series`] is, which decides how it is drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SeriesKind {
+    /// Measured or computed data: a coloured line with markers.
+    #[default]
+    Data,
+    /// A guide (slope, tolerance band, exact or continuum curve): a dashed grey line without
+    /// markers, so that it is never mistaken for data. Guides take no palette colour.
+    Reference,
+}
+
+/// One labelled series.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Series {
     /// Legend label (empty: not in the legend).
     pub label: String,
     /// (x, y) points, drawn in this order.
     pub points: Vec<(f64, f64)>,
+    /// Data or reference.
+    pub kind: SeriesKind,
 }
 
 impl Series {
-    /// A series.
+    /// A data series.
     pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
         Series {
             label: label.into(),
             points,
+            kind: SeriesKind::Data,
+        }
+    }
+
+    /// A reference series (slope guide, tolerance band, exact or continuum solution): drawn
+    /// dashed and grey, without markers.
+    pub fn reference(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Series {
+            label: label.into(),
+            points,
+            kind: SeriesKind::Reference,
         }
     }
 }
@@ -68,6 +93,11 @@ pub const PALETTE: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
+/// Colour of reference series.
+const REFERENCE: RGBColor = RGBColor(100, 100, 100);
+/// Dash (length, gap) in pixels of the `k`-th reference series, so that several guides in one
+/// plot stay apart in the legend.
+const DASHES: [(u32, u32); 4] = [(8, 5), (3, 3), (14, 4), (2, 7)];
 /// Colour of values that are not finite.
 const MISSING: RGBColor = RGBColor(190, 190, 190);
 const GRID: RGBColor = RGBColor(232, 232, 232);
@@ -264,8 +294,10 @@ pub fn linear(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> R
     xy_plot(title, x_label, y_label, series, false)
 }
 
-/// A series ready to draw: (palette index, label, points in plot coordinates).
-type Drawn<'a> = (usize, &'a str, Vec<(f64, f64)>);
+/// A series ready to draw: (style index, label, points in plot coordinates, kind). The style
+/// index counts data and reference series separately: the palette colour of a data series,
+/// the dash pattern of a reference.
+type Drawn<'a> = (usize, &'a str, Vec<(f64, f64)>, SeriesKind);
 
 fn xy_plot(
     title: &str,
@@ -276,13 +308,18 @@ fn xy_plot(
 ) -> Result<String, PlotError> {
     let ok = |x: f64, y: f64| x.is_finite() && y.is_finite() && (!log || (x > 0.0 && y > 0.0));
     let mut skipped = 0usize;
+    let (mut n_data, mut n_ref) = (0usize, 0usize);
     let cleaned: Vec<Drawn<'_>> = series
         .iter()
-        .enumerate()
-        .map(|(i, s)| {
+        .map(|s| {
             let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|&(x, y)| ok(x, y)).collect();
             skipped += s.points.len() - pts.len();
-            (i, s.label.as_str(), pts)
+            let counter = match s.kind {
+                SeriesKind::Data => &mut n_data,
+                SeriesKind::Reference => &mut n_ref,
+            };
+            *counter += 1;
+            (*counter - 1, s.label.as_str(), pts, s.kind)
         })
         .collect();
     // Log axes: plot log10 of the data on linear axes with decade ticks (plotters' own log
@@ -290,12 +327,19 @@ fn xy_plot(
     let cleaned: Vec<Drawn<'_>> = if log {
         cleaned
             .into_iter()
-            .map(|(i, l, p)| (i, l, p.into_iter().map(|(x, y)| (x.log10(), y.log10())).collect()))
+            .map(|(i, l, p, k)| {
+                (
+                    i,
+                    l,
+                    p.into_iter().map(|(x, y)| (x.log10(), y.log10())).collect(),
+                    k,
+                )
+            })
             .collect()
     } else {
         cleaned
     };
-    let ext = extent(cleaned.iter().flat_map(|(_, _, p)| p.iter().copied()));
+    let ext = extent(cleaned.iter().flat_map(|(_, _, p, _)| p.iter().copied()));
     let ranges = ext.and_then(|(x0, x1, y0, y1)| {
         let pad = if log { padded_log10 } else { padded_linear };
         Some((pad(x0, x1)?, pad(y0, y1)?))
@@ -390,22 +434,40 @@ where
         .axis_desc_style((FONT, 16))
         .draw()?;
     let mut any_label = false;
-    for (i, label, pts) in series {
-        if pts.is_empty() {
-            continue;
-        }
-        let c = palette(*i);
-        if pts.len() >= 2 {
-            chart.draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))?;
-        }
-        let ann = chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?;
-        if !label.is_empty() {
-            any_label = true;
-            ann.label(*label).legend(move |(x, y)| {
-                EmptyElement::at((x, y))
-                    + PathElement::new(vec![(-10, 0), (10, 0)], c.stroke_width(2))
-                    + Circle::new((0, 0), 4, c.filled())
-            });
+    // References first, so that the data are drawn over them.
+    for want in [SeriesKind::Reference, SeriesKind::Data] {
+        for (i, label, pts, kind) in series {
+            if pts.is_empty() || *kind != want {
+                continue;
+            }
+            if *kind == SeriesKind::Reference {
+                if pts.len() < 2 {
+                    continue;
+                }
+                let (dash, gap) = DASHES[*i % DASHES.len()];
+                let style = REFERENCE.stroke_width(2);
+                let ann = chart.draw_series(DashedLineSeries::new(pts.iter().copied(), dash, gap, style))?;
+                if !label.is_empty() {
+                    any_label = true;
+                    ann.label(*label).legend(move |(x, y)| {
+                        DashedPathElement::new(vec![(x - 12, y), (x + 12, y)], dash, gap, style)
+                    });
+                }
+            } else {
+                let c = palette(*i);
+                if pts.len() >= 2 {
+                    chart.draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))?;
+                }
+                let ann = chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?;
+                if !label.is_empty() {
+                    any_label = true;
+                    ann.label(*label).legend(move |(x, y)| {
+                        EmptyElement::at((x, y))
+                            + PathElement::new(vec![(-10, 0), (10, 0)], c.stroke_width(2))
+                            + Circle::new((0, 0), 4, c.filled())
+                    });
+                }
+            }
         }
     }
     if any_label {
@@ -433,7 +495,7 @@ fn emptiest_corner(series: &[Drawn<'_>], (x0, x1): (f64, f64), (y0, y1): (f64, f
     ];
     let mut counts = [0usize; 4];
     let norm = |(x, y): (f64, f64)| ((x - x0) / (x1 - x0), (y - y0) / (y1 - y0));
-    for (_, _, pts) in series {
+    for (_, _, pts, _) in series {
         let mut samples: Vec<(f64, f64)> = pts.iter().map(|&p| norm(p)).collect();
         for w in pts.windows(2) {
             let (a, b) = (norm(w[0]), norm(w[1]));
@@ -491,32 +553,48 @@ fn equal_aspect_ranges(ext: (f64, f64, f64, f64), pw: f64, ph: f64) -> Option<((
     (finite && r.0 .1 > r.0 .0 && r.1 .1 > r.1 .0).then_some(r)
 }
 
+/// The frame of a particle figure ([`scatter_particles`], [`raster_particles`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ParticleFrame<'a> {
+    /// Title above the plot (may be empty).
+    pub title: &'a str,
+    /// Axis labels, with units: `["x (mm)", "z (mm)"]`.
+    pub axes: [&'a str; 2],
+    /// Width and height in pixels.
+    pub size_px: (u32, u32),
+    /// Marker radius in pixels (at least 1).
+    pub marker_radius_px: u32,
+}
+
+impl ParticleFrame<'_> {
+    /// The frame with its size clamped to `[240, 20 000] x [180, max_height]` and a marker of
+    /// at least one pixel.
+    fn clamped(&self, max_height: u32) -> Self {
+        ParticleFrame {
+            size_px: (
+                self.size_px.0.clamp(240, 20_000),
+                self.size_px.1.clamp(180, max_height),
+            ),
+            marker_radius_px: self.marker_radius_px.max(1),
+            ..*self
+        }
+    }
+}
+
 /// A particle snapshot: `points[i]` drawn as a filled circle of `marker_radius_px` coloured by
 /// `values[i]` (a missing or non-finite value is grey, and counted in a caption). The axes
 /// have equal scales. Particles with a non-finite position are skipped and counted.
 /// Never fails: a drawing error gives an SVG stating it.
 pub fn scatter_particles(
-    title: &str,
+    frame: &ParticleFrame<'_>,
     points: &[(f64, f64)],
     values: &[f64],
     colour_mode: ColourMode,
-    width_px: u32,
-    height_px: u32,
-    marker_radius_px: u32,
 ) -> String {
-    let (w, h) = (width_px.clamp(240, 20_000), height_px.clamp(180, 20_000));
-    match draw_scatter(
-        title,
-        points,
-        values,
-        colour_mode,
-        w,
-        h,
-        marker_radius_px.max(1),
-        None,
-    ) {
+    let f = frame.clamped(20_000);
+    match draw_scatter(&f, points, values, colour_mode, None) {
         Ok(svg) => svg,
-        Err(e) => fallback_svg(w, h, title, &e.to_string()),
+        Err(e) => fallback_svg(f.size_px.0, f.size_px.1, f.title, &e.to_string()),
     }
 }
 
@@ -526,31 +604,18 @@ pub fn scatter_particles(
 /// tens of kB. The raster has `supersample` (1..=4) pixels per SVG pixel along each axis so
 /// that it stays sharp when zoomed; pixels without a particle are transparent (the grid shows
 /// through). Never fails: a drawing or encoding error gives an SVG stating it.
-#[allow(clippy::too_many_arguments)]
 pub fn raster_particles(
-    title: &str,
+    frame: &ParticleFrame<'_>,
     points: &[(f64, f64)],
     values: &[f64],
     colour_mode: ColourMode,
-    width_px: u32,
-    height_px: u32,
-    marker_radius_px: u32,
     supersample: u32,
 ) -> String {
-    let (w, h) = (width_px.clamp(240, 20_000), height_px.clamp(180, 4_000));
+    let f = frame.clamped(4_000);
     let ss = supersample.clamp(1, 4);
-    match draw_scatter(
-        title,
-        points,
-        values,
-        colour_mode,
-        w,
-        h,
-        marker_radius_px.max(1),
-        Some(ss),
-    ) {
+    match draw_scatter(&f, points, values, colour_mode, Some(ss)) {
         Ok(svg) => svg,
-        Err(e) => fallback_svg(w, h, title, &e.to_string()),
+        Err(e) => fallback_svg(f.size_px.0, f.size_px.1, f.title, &e.to_string()),
     }
 }
 
@@ -651,17 +716,14 @@ fn base64(bytes: &[u8]) -> String {
 
 /// `raster`: `None` draws one SVG circle per particle; `Some(s)` paints the particles into an
 /// embedded PNG with `s` x `s` pixels per SVG pixel (see [`raster_particles`]).
-#[allow(clippy::too_many_arguments)]
 fn draw_scatter(
-    title: &str,
+    frame: &ParticleFrame<'_>,
     points: &[(f64, f64)],
     values: &[f64],
     mode: ColourMode,
-    w: u32,
-    h: u32,
-    radius: u32,
     raster: Option<u32>,
 ) -> Result<String, PlotError> {
+    let (title, (w, h), radius) = (frame.title, frame.size_px, frame.marker_radius_px);
     let mut image: Option<Raster> = raster.map(|s| Raster::new((w * s) as usize, (h * s) as usize));
     let finite_pos = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
     let skipped = points.iter().filter(|p| !finite_pos(p)).count();
@@ -744,8 +806,8 @@ fn draw_scatter(
         let build = |xr: (f64, f64), yr: (f64, f64)| {
             ChartBuilder::on(&plot_area)
                 .margin(10)
-                .x_label_area_size(40)
-                .y_label_area_size(70)
+                .x_label_area_size(48)
+                .y_label_area_size(78)
                 .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         };
         // Measure the plotting area (nothing is drawn without a caption), then fit the data.
@@ -756,11 +818,14 @@ fn draw_scatter(
             let fmt = |v: &f64| fmt_num(*v);
             chart
                 .configure_mesh()
+                .x_desc(frame.axes[0])
+                .y_desc(frame.axes[1])
                 .x_label_formatter(&fmt)
                 .y_label_formatter(&fmt)
                 .light_line_style(TRANSPARENT)
                 .bold_line_style(GRID)
                 .label_style((FONT, 13))
+                .axis_desc_style((FONT, 14))
                 .draw()?;
             let r = radius as i32;
             // Missing values first, so they do not hide the coloured ones.
@@ -979,6 +1044,16 @@ pub fn panels(title: &str, panels: &[(&str, &str)], columns: usize) -> String {
 mod tests {
     use super::*;
 
+    /// A particle frame with axis labels in mm.
+    fn frame(title: &str, w: u32, h: u32, r: u32) -> ParticleFrame<'_> {
+        ParticleFrame {
+            title,
+            axes: ["x (mm)", "y (mm)"],
+            size_px: (w, h),
+            marker_radius_px: r,
+        }
+    }
+
     fn looks_like_svg(s: &str) {
         assert!(s.contains("<svg"), "no <svg: {s}");
         assert!(s.trim_end().ends_with("</svg>"), "not closed");
@@ -1017,7 +1092,7 @@ mod tests {
             min: -100.0,
             max: 100.0,
         };
-        let svg = raster_particles("field", &pts, &vals, mode, 560, 520, 1, 2);
+        let svg = raster_particles(&frame("field", 560, 520, 1), &pts, &vals, mode, 2);
         looks_like_svg(&svg);
         assert_eq!(svg.matches("data:image/png;base64,").count(), 1);
         let lower = svg.to_ascii_lowercase();
@@ -1027,7 +1102,7 @@ mod tests {
         );
         assert!(!svg.contains("<circle"), "particles drawn as circles");
         assert!(svg.contains("field"));
-        let vector = scatter_particles("field", &pts, &vals, mode, 560, 520, 1);
+        let vector = scatter_particles(&frame("field", 560, 520, 1), &pts, &vals, mode);
         assert!(vector.contains("<circle"));
         assert!(
             svg.len() < 300_000 && svg.len() * 5 < vector.len(),
@@ -1056,9 +1131,49 @@ mod tests {
             .to_ascii_lowercase()
             .contains("nan"));
         // Empty input: no image, "no data".
-        let empty = raster_particles("e", &[], &[], ColourMode::Categorical, 300, 200, 1, 2);
+        let empty = raster_particles(&frame("e", 300, 200, 1), &[], &[], ColourMode::Categorical, 2);
         looks_like_svg(&empty);
         assert!(empty.contains("no data") && !empty.contains("data:image"));
+    }
+
+    /// Guides are grey and take no palette colour: the first data series keeps the first
+    /// colour whatever the number of guides before it.
+    #[test]
+    fn reference_series_are_grey_and_take_no_palette_colour() {
+        let svg = loglog(
+            "t",
+            "x",
+            "y",
+            &[
+                Series::reference("slope 1", vec![(1.0, 1.0), (10.0, 10.0)]),
+                Series::reference("slope 2", vec![(1.0, 1.0), (10.0, 100.0)]),
+                Series::new("fpm", vec![(1.0, 2.0), (10.0, 3.0)]),
+            ],
+        )
+        .unwrap();
+        let hex = |c: RGBColor| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+        assert!(svg.contains(&hex(REFERENCE)), "grey guide");
+        assert!(svg.contains(&hex(palette(0))), "first data colour");
+        assert!(!svg.contains(&hex(palette(1))), "a guide took a palette colour");
+        assert!(!svg.contains(&hex(palette(2))), "a guide took a palette colour");
+        assert!(svg.contains("slope 2") && svg.contains("fpm"), "legend labels");
+    }
+
+    #[test]
+    fn particle_figures_label_their_axes() {
+        let pts = [(0.0, 0.0), (1.0, 0.5)];
+        let f = ParticleFrame {
+            title: "t",
+            axes: ["r (mm)", "z (mm)"],
+            size_px: (400, 300),
+            marker_radius_px: 2,
+        };
+        for svg in [
+            scatter_particles(&f, &pts, &[0.0, 1.0], ColourMode::Categorical),
+            raster_particles(&f, &pts, &[0.0, 1.0], ColourMode::Categorical, 2),
+        ] {
+            assert!(svg.contains("r (mm)") && svg.contains("z (mm)"), "axis labels");
+        }
     }
 
     #[test]
@@ -1163,62 +1278,52 @@ mod tests {
             .collect();
         let cats: Vec<f64> = (0..50).map(|i| if i < 25 { 0.0 } else { 1.0 }).collect();
         let field: Vec<f64> = (0..50).map(|i| i as f64 * 1e8).collect();
-        let s = scatter_particles("bodies", &pts, &cats, ColourMode::Categorical, 600, 400, 3);
+        let s = scatter_particles(
+            &frame("bodies", 600, 400, 3),
+            &pts,
+            &cats,
+            ColourMode::Categorical,
+        );
         looks_like_svg(&s);
         assert!(s.contains("<circle"));
         let s = scatter_particles(
-            "pressure",
+            &frame("pressure", 600, 400, 3),
             &pts,
             &field,
             ColourMode::Continuous { min: 0.0, max: 5e9 },
-            600,
-            400,
-            3,
         );
         looks_like_svg(&s);
         assert!(s.contains("5e9"), "colour bar top label");
         // Empty, single, NaN positions and values, too few values, auto range, tiny size.
         looks_like_svg(&scatter_particles(
-            "e",
+            &frame("e", 0, 0, 0),
             &[],
             &[],
             ColourMode::Categorical,
-            0,
-            0,
-            0,
         ));
         looks_like_svg(&scatter_particles(
-            "one",
+            &frame("one", 300, 300, 2),
             &[(1.0, 1.0)],
             &[3.0],
             ColourMode::Continuous {
                 min: f64::NAN,
                 max: f64::NAN,
             },
-            300,
-            300,
-            2,
         ));
         let s = scatter_particles(
-            "nan",
+            &frame("nan", 400, 300, 2),
             &[(f64::NAN, 0.0), (0.0, 0.0), (1.0, 0.0), (2.0, 0.0)],
             &[1.0, f64::NAN, 2.0],
             ColourMode::Continuous { min: 1.0, max: 1.0 },
-            400,
-            300,
-            2,
         );
         looks_like_svg(&s);
         assert!(s.contains("1 particle with a non-finite position"));
         assert!(s.contains("2 particles without a finite value"));
         let s = scatter_particles(
-            "huge",
+            &frame("huge", 400, 300, 2),
             &[(-f64::MAX, 0.0), (f64::MAX, 0.0)],
             &[0.0, 1.0],
             ColourMode::Categorical,
-            400,
-            300,
-            2,
         );
         looks_like_svg(&s);
         assert!(s.contains("no data"));
@@ -1241,7 +1346,12 @@ mod tests {
     #[test]
     fn composes_panels() {
         let a = linear("I", "x", "y", &[Series::new("a", vec![(0.0, 0.0), (1.0, 1.0)])]).unwrap();
-        let b = scatter_particles("II", &[(0.0, 0.0)], &[0.0], ColourMode::Categorical, 500, 700, 2);
+        let b = scatter_particles(
+            &frame("II", 500, 700, 2),
+            &[(0.0, 0.0)],
+            &[0.0],
+            ColourMode::Categorical,
+        );
         let s = side_by_side(&a, &b, "scalar (I)", "tensor (II)");
         looks_like_svg(&s);
         assert!(s.contains("scalar (I)") && s.contains("tensor (II)"));

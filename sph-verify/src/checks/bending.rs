@@ -686,7 +686,7 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) -> Che
             xs.iter().copied().fold(0.0, f64::max),
         );
         if lo.is_finite() && hi > lo {
-            s.push(Series::new(
+            s.push(Series::reference(
                 "target 3 %",
                 vec![(lo, PERIOD_TARGET), (hi, PERIOD_TARGET)],
             ));
@@ -725,7 +725,7 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) -> Che
                 )
             })
             .collect();
-    s.push(Series::new(
+    s.push(Series::reference(
         "thin plate",
         (0..=100)
             .map(|k| {

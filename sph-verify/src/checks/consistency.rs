@@ -609,7 +609,7 @@ fn convergence_plot(study: &Study, dim: usize, dist: &str, class: Class) -> Resu
     if let Some(&(x0, y0)) = series[0].points.first() {
         let x1 = series[0].points.last().map_or(x0, |p| p.0);
         for p in [1.0, 2.0] {
-            series.push(Series::new(
+            series.push(Series::reference(
                 format!("slope {p}"),
                 vec![(x0, y0), (x1, y0 * (x1 / x0).powf(p))],
             ));

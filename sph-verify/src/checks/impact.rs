@@ -33,10 +33,11 @@ use sph_core::operator::Correction;
 use sph_core::run::{build_solver, solver_config, RunError};
 use sph_core::scene::{Scene, SmoothingKind};
 use sph_core::smoothing;
+use sph_core::solver::State;
 use sph_core::Vect;
 
 use crate::check::{Cell, Check, CheckContext, CheckError, CheckReport, Table, Tier};
-use crate::plot::{self, ColourMode, Series};
+use crate::plot::{self, ColourMode, ParticleFrame, Series};
 use crate::progress;
 use crate::report::{fmt_num, md_table};
 
@@ -274,6 +275,11 @@ struct Sample {
 #[derive(Clone, Debug, Default)]
 struct Snapshot {
     t: f64,
+    /// True if the run failed before the figure time and this is its last good state (the
+    /// last state that passed every guard; pressure is then not available, NaN).
+    last_good: bool,
+    /// Dimension of the run (the vertical axis is `y` in 2D, `z` in 3D).
+    dim: usize,
     xy: Vec<(f64, f64)>,
     body: Vec<f64>,
     eps_p: Vec<f64>,
@@ -379,6 +385,32 @@ fn slice_by_id<const D: usize>(x0_by_id: &[Vect<D>], dx: f64, n: usize) -> Vec<b
     x0_by_id.iter().map(|x| (x[1] - yc).abs() < 0.25 * dx).collect()
 }
 
+/// The figure snapshot of state `st`: the particles of the mid-plane slice inside the speed's
+/// window, positions in um, pressure in GPa (NaN without `pressure`).
+fn snapshot_of<const D: usize>(
+    st: &State<D>,
+    pressure: Option<&[f64]>,
+    in_slice: &[bool],
+    job: &Job,
+) -> Snapshot {
+    let p = &st.particles;
+    let mut snap = Snapshot {
+        t: st.t,
+        dim: D,
+        ..Default::default()
+    };
+    for i in 0..p.len() {
+        if in_slice[p.id[i] as usize] && in_window(&p.x[i], job) {
+            snap.xy.push((p.x[i][0] * 1e6, p.x[i][D - 1] * 1e6));
+            snap.body.push(f64::from(p.body[i]));
+            snap.eps_p.push(st.eps_p(i));
+            let pi = pressure.map_or(f64::NAN, |pr| pr.get(i).copied().unwrap_or(0.0));
+            snap.pressure.push(pi * 1e-9);
+        }
+    }
+    snap
+}
+
 fn run_dim<const D: usize>(job: &Job) -> Outcome {
     let mut out = Outcome {
         job: job.clone(),
@@ -410,7 +442,7 @@ fn run_dim<const D: usize>(job: &Job) -> Outcome {
             return out;
         }
     };
-    solver.discard_last_good();
+    // The last good state is kept: a run that fails before the figure time still gets a panel.
     out.particles = solver.len();
     let p0 = &init.particles;
     let mut x0_by_id = vec![Vect::<D>::zeros(); p0.len()];
@@ -460,19 +492,15 @@ fn run_dim<const D: usize>(job: &Job) -> Outcome {
             eps_p_max: d.eps_p_max,
         });
         if (t - job.speed.fig_t).abs() <= 1e-9 * t.max(1e-12) {
-            let mut snap = Snapshot {
-                t,
-                ..Default::default()
-            };
-            for i in 0..p.len() {
-                if in_slice[p.id[i] as usize] && in_window(&p.x[i], job) {
-                    snap.xy.push((p.x[i][0] * 1e6, p.x[i][D - 1] * 1e6));
-                    snap.body.push(f64::from(p.body[i]));
-                    snap.eps_p.push(solver.state.eps_p(i));
-                    snap.pressure
-                        .push(solver.pressure().get(i).copied().unwrap_or(0.0) * 1e-9);
-                }
-            }
+            let mut snap = snapshot_of(&solver.state, Some(solver.pressure()), &in_slice, job);
+            snap.t = t;
+            out.snapshot = Some(snap);
+        }
+    }
+    if out.error.is_some() && out.snapshot.is_none() {
+        if let Some(good) = solver.last_good() {
+            let mut snap = snapshot_of(good, None, &in_slice, job);
+            snap.last_good = true;
             out.snapshot = Some(snap);
         }
     }
@@ -1457,14 +1485,14 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
             let rad = marker_radius(800, h.job.dx() * 1e6, 560, 520);
             let mode = ColourMode::Continuous { min: lo, max: hi };
             let ti = format!("800 m/s, t = {} us, pressure (GPa)", fmt_num(a.t * 1e6));
-            let pa = particles_fig_coarse(&ti, &a.xy, &a.pressure, mode, 560, 520, rad);
-            let pb = particles_fig_coarse(&ti, &b.xy, &b.pressure, mode, 560, 520, rad);
+            let pa = particles_fig_coarse(&ti, a, &a.pressure, mode, rad);
+            let pb = particles_fig_coarse(&ti, b, &b.pressure, mode, rad);
             let tb = format!(
                 "800 m/s, t = {} us, body (0 = bar, 1 = substrate)",
                 fmt_num(a.t * 1e6)
             );
-            let ea = particles_fig_coarse(&tb, &a.xy, &a.body, ColourMode::Categorical, 560, 520, rad);
-            let eb = particles_fig_coarse(&tb, &b.xy, &b.body, ColourMode::Categorical, 560, 520, rad);
+            let ea = particles_fig_coarse(&tb, a, &a.body, ColourMode::Categorical, rad);
+            let eb = particles_fig_coarse(&tb, b, &b.body, ColourMode::Categorical, rad);
             let svg = plot::panels(
                 &format!("800 m/s tensor: without (left) and with (right) hourglass control, alpha = {HOURGLASS_ALPHA}"),
                 &[
@@ -1502,8 +1530,8 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<CheckReport
             let n = none_sc.map_or(1, |r| r.job.n);
             let rad = marker_radius(800, 76.0 / n as f64, 560, 520);
             let ti = format!("800 m/s, t = {} us, body", fmt_num(a.t * 1e6));
-            let pa = particles_fig(&ti, &a.xy, &a.body, ColourMode::Categorical, 560, 520, rad);
-            let pb = particles_fig(&ti, &b.xy, &b.body, ColourMode::Categorical, 560, 520, rad);
+            let pa = particles_fig(&ti, a, &a.body, ColourMode::Categorical, (560, 520), rad);
+            let pb = particles_fig(&ti, b, &b.body, ColourMode::Categorical, (560, 520), rad);
             figures.push((
                 "baseline_none_v800".into(),
                 plot::side_by_side(
@@ -1722,40 +1750,61 @@ fn marker_radius(speed: u32, dx_um: f64, w: u32, h: u32) -> u32 {
 /// Supersampling of the particle rasters (pixels per SVG pixel along each axis).
 const RASTER_SUPERSAMPLE: u32 = 2;
 
+impl Snapshot {
+    /// Axis labels of its figures: the first and the last coordinate, in um.
+    fn axes(&self) -> [&'static str; 2] {
+        if self.dim == 3 {
+            ["x (um)", "z (um)"]
+        } else {
+            ["x (um)", "y (um)"]
+        }
+    }
+}
+
 /// [`particles_fig`] without supersampling, for the four-panel hourglass figure: its pressure
 /// panels are particle-scale noise, which compresses poorly (about 330 kB supersampled, about a
 /// quarter of that without); one pixel per SVG pixel still resolves the 2.6 px particle
 /// spacing at dx = 2 um.
 fn particles_fig_coarse(
     title: &str,
-    xy: &[(f64, f64)],
+    snap: &Snapshot,
     values: &[f64],
     mode: ColourMode,
-    w: u32,
-    h: u32,
     radius: u32,
 ) -> String {
-    plot::raster_particles(title, xy, values, mode, w, h, radius, 1)
+    let frame = ParticleFrame {
+        title,
+        axes: snap.axes(),
+        size_px: (560, 520),
+        marker_radius_px: radius,
+    };
+    plot::raster_particles(&frame, &snap.xy, values, mode, 1)
 }
 
-/// A particle figure: particles painted into a PNG embedded in the SVG (a vector circle per
-/// particle made the 800 m/s figures 3 MB).
+/// A particle figure of `snap` coloured by `values`: particles painted into a PNG embedded in
+/// the SVG (a vector circle per particle made the 800 m/s figures 3 MB).
 fn particles_fig(
     title: &str,
-    xy: &[(f64, f64)],
+    snap: &Snapshot,
     values: &[f64],
     mode: ColourMode,
-    w: u32,
-    h: u32,
+    size_px: (u32, u32),
     radius: u32,
 ) -> String {
-    plot::raster_particles(title, xy, values, mode, w, h, radius, RASTER_SUPERSAMPLE)
+    let frame = ParticleFrame {
+        title,
+        axes: snap.axes(),
+        size_px,
+        marker_radius_px: radius,
+    };
+    plot::raster_particles(&frame, &snap.xy, values, mode, RASTER_SUPERSAMPLE)
 }
 
 /// Fig. 2/3-style panels of two runs at the speed's figure time: body (top) and equivalent
-/// plastic strain (bottom), `a` left, `b` right, with a shared strain colour scale. A run
-/// without a snapshot (it stopped before the figure time) gets a panel saying so. `None` if
-/// neither has one.
+/// plastic strain (bottom), `a` left, `b` right, with a shared strain colour scale. A run that
+/// failed before the figure time shows its last good state, titled with its time and the
+/// failure; a run without even that (a setup error) gets a panel saying so. `None` if neither
+/// has a snapshot.
 fn pair_figure(
     title: &str,
     s: &Speed,
@@ -1781,18 +1830,25 @@ fn pair_figure(
     let panel = |r: Option<&Outcome>, what: &str, body: bool| -> String {
         let x = snap(r).unwrap_or(&empty);
         let ti = match (snap(r), r.and_then(|r| r.error.as_ref())) {
+            (Some(x), Some(e)) if x.last_good => format!(
+                "last good state, t = {} us (failed at {}: {}), {what}",
+                fmt_num(x.t * 1e6),
+                e.time
+                    .map_or_else(|| "setup".to_owned(), |t| format!("{} us", fmt_num(t * 1e6))),
+                e.cause
+            ),
             (Some(_), _) => format!("{} m/s, t = {} us, {what}", s.v, fmt_num(s.fig_t * 1e6)),
             (None, Some(e)) => format!("run failed before t = {} us: {}", fmt_num(s.fig_t * 1e6), e.cause),
             (None, None) => "no run".to_owned(),
         };
         if body {
-            particles_fig(&ti, &x.xy, &x.body, ColourMode::Categorical, fw, fh, rad)
+            particles_fig(&ti, x, &x.body, ColourMode::Categorical, (fw, fh), rad)
         } else {
             let mode = ColourMode::Continuous {
                 min: 0.0,
                 max: eps_hi,
             };
-            particles_fig(&ti, &x.xy, &x.eps_p, mode, fw, fh, rad)
+            particles_fig(&ti, x, &x.eps_p, mode, (fw, fh), rad)
         }
     };
     let (pa, pb) = (panel(ra, "body", true), panel(rb, "body", true));
@@ -2139,6 +2195,34 @@ mod tests {
         j.correction = Correction::Fpm;
         j.smoothing = SmoothingKind::ConstantScalar;
         assert!(!j.is_method());
+    }
+
+    /// A run that fails before the figure time still gets a figure panel: its last good state,
+    /// titled with its time and the failure, never "no data" (issue: the Fig. 3 comparison
+    /// showed "no data" for a run that failed 2 ns before the figure time).
+    #[test]
+    fn failed_run_panel_shows_its_last_good_state() {
+        let job = Job {
+            speed: speed_800(),
+            dim: 2,
+            half_width: None,
+            n: 1,
+            preset: "paper-steel",
+            smoothing: SmoothingKind::ConstantScalar,
+            correction: Correction::Fpm,
+            // Absurdly stiff hourglass control: the run blows up within a few steps.
+            hourglass: Some(1e6),
+        };
+        let r = run_job(&job);
+        let e = r.error.as_ref().expect("the run should fail");
+        let snap = r.snapshot.as_ref().expect("a last-good snapshot");
+        assert!(snap.last_good && !snap.xy.is_empty());
+        assert!(snap.t < e.time.unwrap() && snap.t < job.speed.fig_t);
+        assert!(snap.pressure.iter().all(|p| p.is_nan()), "pressure is not kept");
+        let svg = pair_figure("t", &job.speed, 76.0, (Some(&r), None), ("a", "b")).unwrap();
+        assert!(svg.contains("last good state"));
+        // Only the two panels of the missing run b are empty.
+        assert_eq!(svg.matches("no data").count(), 2);
     }
 
     /// A tiny 3D run (N = 2, dx = 38 um) goes through the whole 3D path: scene from the 3D

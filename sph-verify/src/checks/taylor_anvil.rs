@@ -1047,11 +1047,11 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
         ),
     ] {
         let mut s = series(&g, xf);
-        s.push(Series::new(
+        s.push(Series::reference(
             "reference band low",
             vec![(lo, band.0), (hi, band.0)],
         ));
-        s.push(Series::new(
+        s.push(Series::reference(
             "reference band high",
             vec![(lo, band.1), (hi, band.1)],
         ));
@@ -1086,9 +1086,14 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
             let (w, h) = (420u32, 560u32);
             let scale = (f64::from(h) * 0.8 / 25.0).min(f64::from(w) * 0.8 / 18.0);
             let rad = (0.45 * ja.dx() * 1e3 * scale).round().max(1.0) as u32;
-            let ti = "x-z side view (|y| < dx, mm), eq. plastic strain";
-            let pa = plot::scatter_particles(ti, &a.side, &a.side_eps, mode, w, h, rad);
-            let pb = plot::scatter_particles(ti, &b.side, &b.side_eps, mode, w, h, rad);
+            let frame = plot::ParticleFrame {
+                title: "x-z side view (|y| < dx), eq. plastic strain",
+                axes: ["x (mm)", "z (mm)"],
+                size_px: (w, h),
+                marker_radius_px: rad,
+            };
+            let pa = plot::scatter_particles(&frame, &a.side, &a.side_eps, mode);
+            let pb = plot::scatter_particles(&frame, &b.side, &b.side_eps, mode);
             rep.plot(
                 "final_shape",
                 plot::side_by_side(

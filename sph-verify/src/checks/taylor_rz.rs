@@ -854,8 +854,8 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckReport {
     };
     let band = |lo: f64, hi: f64, xs: (f64, f64)| {
         vec![
-            Series::new("FE band", vec![(xs.0, lo), (xs.1, lo)]),
-            Series::new("", vec![(xs.0, hi), (xs.1, hi)]),
+            Series::reference("FE band", vec![(xs.0, lo), (xs.1, lo)]),
+            Series::reference("", vec![(xs.0, hi), (xs.1, hi)]),
         ]
     };
     let xs = (4.0, finest.max(8) as f64);

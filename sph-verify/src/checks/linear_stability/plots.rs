@@ -127,8 +127,14 @@ pub(super) fn plots(st: &Study) -> Result<Vec<Plot>, PlotError> {
     {
         let mut series = Vec::new();
         let kmax = std::f64::consts::PI;
-        series.push(Series::new("continuum L", vec![(0.0, 0.0), (kmax, c_l() * kmax)]));
-        series.push(Series::new("continuum S", vec![(0.0, 0.0), (kmax, c_s() * kmax)]));
+        series.push(Series::reference(
+            "continuum L",
+            vec![(0.0, 0.0), (kmax, c_l() * kmax)],
+        ));
+        series.push(Series::reference(
+            "continuum S",
+            vec![(0.0, 0.0), (kmax, c_s() * kmax)],
+        ));
         for (eta, v) in [
             (1.2, Variant::Fpm),
             (1.5, Variant::Fpm),
@@ -260,18 +266,22 @@ pub(super) fn plots(st: &Study) -> Result<Vec<Plot>, PlotError> {
         } else {
             b.map.iter().map(|x| x.1).fold(0.0, f64::max).clamp(1e-12, 1e-2)
         };
+        let title = format!(
+            "fpm h={eta}dx {}: min omega^2/max, k dx in [-pi, pi]^2 (colours ±{})",
+            p.name(),
+            fmt_num(lim)
+        );
+        let frame = crate::plot::ParticleFrame {
+            title: &title,
+            axes: ["k_x dx", "k_y dx"],
+            size_px: (760, 640),
+            marker_radius_px: 4,
+        };
         let svg = crate::plot::scatter_particles(
-            &format!(
-                "fpm h={eta}dx {}: min omega^2/max, k dx in [-pi, pi]^2 (colours ±{})",
-                p.name(),
-                fmt_num(lim)
-            ),
+            &frame,
             &pts,
             &vals,
             crate::plot::ColourMode::Continuous { min: -lim, max: lim },
-            760,
-            640,
-            4,
         );
         out.push(Plot::new(
             format!("linear_stability_bz_fpm_{}_h{eta}", p.name()),

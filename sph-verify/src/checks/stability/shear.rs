@@ -250,7 +250,7 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         .zip(&runs)
         .filter(|(j, _)| j.1 != SmoothingModel::ConstantScalar)
         .map(|(&(c, s), r)| Series::new(format!("{} / {}", c.name(), variant_name(s)), r.1.clone()))
-        .chain(std::iter::once(Series::new(
+        .chain(std::iter::once(Series::reference(
             "homogeneous simple shear",
             (0..=40)
                 .map(|k| {

@@ -476,14 +476,17 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
                 if o.st.survived() { "" } else { " (failed)" }
             );
             let (w, h) = if case == Case::Bar { (560, 260) } else { (560, 380) };
+            let frame = plot::ParticleFrame {
+                title: "",
+                axes: ["x (mm)", "y (mm)"],
+                size_px: (w, h),
+                marker_radius_px: 2,
+            };
             let svg = plot::raster_particles(
-                "",
+                &frame,
                 &o.xy,
                 &o.support,
                 ColourMode::Continuous { min: 0.0, max: 1.2 },
-                w,
-                h,
-                2,
                 2,
             );
             svgs.push((svg, title));
