@@ -86,6 +86,9 @@ pub struct BodyMeasure {
     /// Largest lateral distance among the particles within `dx` of `axial_min`: the radius of
     /// the face at the low end (the impact face of a bar moving towards `-axis`).
     pub face_radius_outer: f64,
+    /// The second-moment radius (as [`BodyMeasure::radius_equivalent`]) of the same face band:
+    /// the Taylor bar's face radius in the `taylor_anvil` and `taylor_rz` checks.
+    pub face_radius_equivalent: f64,
     /// Mass-weighted mean velocity along the impact axis (the centre-of-mass velocity; a
     /// change of sign is the rebound).
     pub axial_velocity: f64,
@@ -96,6 +99,52 @@ pub struct BodyMeasure {
     pub eps_p_max: f64,
 }
 
+/// The extent of one body, of particle centres ([`body_extents`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyExtent {
+    /// Particles of the body.
+    pub particles: usize,
+    /// Smallest coordinate along the impact axis (0 for an empty body).
+    pub axial_min: f64,
+    /// Largest coordinate along the impact axis (0 for an empty body).
+    pub axial_max: f64,
+    /// Largest lateral distance of a particle from the body's axis.
+    pub radius_outer: f64,
+}
+
+/// The extent of every body (ids `0..axes.centre.len()`) of the particles at positions `x`
+/// with body ids `body`: the one definition of a body's length and outer radius, used by
+/// [`body_measures`] (so by `bodies.csv`) and by the impact checks' bar length and mushroom
+/// width.
+pub fn body_extents<const D: usize>(x: &[Vect<D>], body: &[u32], axes: &BodyAxes) -> Vec<BodyExtent> {
+    let ax = D - 1;
+    let mut out = vec![
+        BodyExtent {
+            particles: 0,
+            axial_min: f64::INFINITY,
+            axial_max: f64::NEG_INFINITY,
+            radius_outer: 0.0,
+        };
+        axes.centre.len()
+    ];
+    for (xi, &b) in x.iter().zip(body) {
+        let Some(e) = out.get_mut(b as usize) else {
+            continue;
+        };
+        e.particles += 1;
+        e.axial_min = e.axial_min.min(xi[ax]);
+        e.axial_max = e.axial_max.max(xi[ax]);
+        e.radius_outer = e.radius_outer.max(axes.lateral(b as usize, xi));
+    }
+    for e in &mut out {
+        if e.particles == 0 {
+            e.axial_min = 0.0;
+            e.axial_max = 0.0;
+        }
+    }
+    out
+}
+
 /// Measure every body (ids `0..axes.centre.len()`) of `solver`'s current state; `dx` is the
 /// initial lattice spacing (the face band of [`BodyMeasure::face_radius_outer`]).
 pub fn body_measures<const D: usize>(solver: &Solver<D>, axes: &BodyAxes, dx: f64) -> Vec<BodyMeasure> {
@@ -104,11 +153,15 @@ pub fn body_measures<const D: usize>(solver: &Solver<D>, axes: &BodyAxes, dx: f6
     let p = &st.particles;
     let ext = solver.plan().get("penalties").and_then(|pk| pk.external_force());
     let ax = D - 1;
-    let mut out: Vec<BodyMeasure> = (0..n_bodies)
-        .map(|b| BodyMeasure {
+    let mut out: Vec<BodyMeasure> = body_extents(&p.x, &p.body, axes)
+        .into_iter()
+        .enumerate()
+        .map(|(b, e)| BodyMeasure {
             body: b as u32,
-            axial_min: f64::INFINITY,
-            axial_max: f64::NEG_INFINITY,
+            particles: e.particles,
+            axial_min: e.axial_min,
+            axial_max: e.axial_max,
+            radius_outer: e.radius_outer,
             ..Default::default()
         })
         .collect();
@@ -119,12 +172,7 @@ pub fn body_measures<const D: usize>(solver: &Solver<D>, axes: &BodyAxes, dx: f6
     for i in 0..p.len() {
         let b = p.body[i] as usize;
         let Some(m) = out.get_mut(b) else { continue };
-        m.particles += 1;
-        let z = p.x[i][ax];
-        m.axial_min = m.axial_min.min(z);
-        m.axial_max = m.axial_max.max(z);
         let r = axes.lateral(b, &p.x[i]);
-        m.radius_outer = m.radius_outer.max(r);
         m.eps_p_max = m.eps_p_max.max(st.eps_p(i));
         if let Some(f) = ext {
             m.axial_force += f[i][ax];
@@ -138,8 +186,6 @@ pub fn body_measures<const D: usize>(solver: &Solver<D>, axes: &BodyAxes, dx: f6
     let factor = if D == 2 && !axes.axisymmetric { 3.0 } else { 2.0 };
     for (b, m) in out.iter_mut().enumerate() {
         if m.particles == 0 {
-            m.axial_min = 0.0;
-            m.axial_max = 0.0;
             continue;
         }
         m.length = m.axial_max - m.axial_min;
@@ -148,25 +194,61 @@ pub fn body_measures<const D: usize>(solver: &Solver<D>, axes: &BodyAxes, dx: f6
             m.radius_equivalent = (factor * second[b] / vol[b]).sqrt();
         }
     }
-    for i in 0..p.len() {
-        let b = p.body[i] as usize;
-        if let Some(m) = out.get_mut(b) {
-            if p.x[i][ax] < m.axial_min + dx {
-                m.face_radius_outer = m.face_radius_outer.max(axes.lateral(b, &p.x[i]));
-            }
-        }
+    let axial_min: Vec<f64> = out.iter().map(|m| m.axial_min).collect();
+    for (m, (outer, equivalent)) in out.iter_mut().zip(face_radii(p, axes, &axial_min, dx)) {
+        m.face_radius_outer = outer;
+        m.face_radius_equivalent = equivalent;
     }
     out
 }
 
+/// Radii of each body's face band, the particles of body `b` with the axial coordinate below
+/// `axial_min[b] + band`: per body id `(largest lateral distance, second-moment radius)`, the
+/// latter `sqrt(2 <r^2>)` in 3D and RZ and `sqrt(3 <x^2>)` in 2D with volume weights, as
+/// [`BodyMeasure::radius_equivalent`] (`(0, 0)` for an empty band). [`body_measures`] uses
+/// `band = dx`; a check may ask for another band (`taylor_anvil` reports `dx / 2` beside it).
+pub fn face_radii<const D: usize>(
+    p: &Particles<D>,
+    axes: &BodyAxes,
+    axial_min: &[f64],
+    band: f64,
+) -> Vec<(f64, f64)> {
+    let ax = D - 1;
+    let mut outer = vec![0.0f64; axial_min.len()];
+    let mut vol = vec![0.0; axial_min.len()];
+    let mut second = vec![0.0; axial_min.len()];
+    for i in 0..p.len() {
+        let b = p.body[i] as usize;
+        if b >= axial_min.len() || p.x[i][ax] >= axial_min[b] + band {
+            continue;
+        }
+        let r = axes.lateral(b, &p.x[i]);
+        outer[b] = outer[b].max(r);
+        let v = p.volume(i);
+        vol[b] += v;
+        second[b] += v * r * r;
+    }
+    let factor = if D == 2 && !axes.axisymmetric { 3.0 } else { 2.0 };
+    (0..axial_min.len())
+        .map(|b| {
+            let eq = if D > 1 && vol[b] > 0.0 {
+                (factor * second[b] / vol[b]).sqrt()
+            } else {
+                0.0
+            };
+            (outer[b], eq)
+        })
+        .collect()
+}
+
 /// The header of `bodies.csv`.
 pub const BODIES_CSV_HEADER: &str = "t,body,particles,axial_min,axial_max,length,radius_outer,\
-radius_equivalent,face_radius_outer,axial_velocity,axial_force,eps_p_max";
+radius_equivalent,face_radius_outer,face_radius_equivalent,axial_velocity,axial_force,eps_p_max";
 
 /// One `bodies.csv` row (time first, so a restart can keep the rows up to its time).
 pub fn bodies_csv_row(t: f64, name: &str, m: &BodyMeasure) -> String {
     format!(
-        "{t:e},{name},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+        "{t:e},{name},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
         m.particles,
         m.axial_min,
         m.axial_max,
@@ -174,6 +256,7 @@ pub fn bodies_csv_row(t: f64, name: &str, m: &BodyMeasure) -> String {
         m.radius_outer,
         m.radius_equivalent,
         m.face_radius_outer,
+        m.face_radius_equivalent,
         m.axial_velocity,
         m.axial_force,
         m.eps_p_max

@@ -473,6 +473,15 @@ impl CheckReport {
         self
     }
 
+    /// Add the plot `name` if it was drawn, or else a warning naming it and the drawing error
+    /// (a report never stops for a figure).
+    pub fn plot_or_warn(&mut self, name: &str, svg: Result<String, crate::plot::PlotError>) -> &mut Self {
+        match svg {
+            Ok(svg) => self.plot(name, svg),
+            Err(e) => self.warn(format!("plot {name}: {e}")),
+        }
+    }
+
     /// Add an extra file.
     pub fn file(&mut self, name: impl Into<String>, bytes: impl Into<Vec<u8>>) -> &mut Self {
         self.extra_files.push((name.into(), bytes.into()));

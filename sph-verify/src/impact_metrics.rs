@@ -8,6 +8,7 @@
 use serde::Serialize;
 
 use sph_core::linalg::Vect;
+use sph_core::measure::{body_extents, BodyAxes};
 use sph_core::neighbours::NeighbourList;
 
 /// Which bodies play which role.
@@ -99,22 +100,27 @@ pub fn impact_metrics<const D: usize>(
         min_spacing: f64::INFINITY,
         ..Default::default()
     };
-    // Shape of the bar and the crater.
-    let (mut zmin, mut zmax, mut wmax) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+    // Shape of the bar: the extent a scene run writes to bodies.csv (sph_core::measure).
+    let axes = BodyAxes {
+        centre: vec![geo.lateral_centre; geo.bar as usize + 1],
+        axisymmetric: false,
+    };
+    let bar = body_extents(x, body, &axes)[geo.bar as usize];
+    m.bar_length = if bar.particles > 0 {
+        bar.axial_max - bar.axial_min
+    } else {
+        0.0
+    };
+    m.mushroom_width = 2.0 * bar.radius_outer;
+    // The crater.
     for i in 0..n {
-        if body[i] == geo.bar {
-            zmin = zmin.min(x[i][ax]);
-            zmax = zmax.max(x[i][ax]);
-            wmax = wmax.max(lat(&x[i]));
-        } else if Some(body[i]) == geo.substrate {
+        if Some(body[i]) == geo.substrate {
             let x0 = x0_by_id[id[i] as usize];
             if x0[ax] > geo.target_top - geo.dx && lat(&x0) < geo.bar_radius {
                 m.crater_depth = m.crater_depth.max(x0[ax] - x[i][ax]);
             }
         }
     }
-    m.bar_length = if zmax >= zmin { zmax - zmin } else { 0.0 };
-    m.mushroom_width = 2.0 * wmax;
     // Mixing, clustering, smoothness, support.
     let mut mixed = vec![false; n];
     let mut close_pairs = 0usize;

@@ -44,6 +44,8 @@ fn extents_and_radii_of_a_lattice_bar() {
     assert!((m.length - 7.5e-3).abs() < 1e-12, "{}", m.length);
     assert!((m.radius_outer - 1.75e-3).abs() < 1e-12);
     assert!((m.face_radius_outer - 1.75e-3).abs() < 1e-12);
+    // The face band (one row here) has the same columns as the whole bar.
+    assert!((m.face_radius_equivalent - m.radius_equivalent).abs() < 1e-12);
     // Slab half-width from the second moment: sqrt(3 <x^2>) over 8 columns at +-0.25..1.75 mm
     // is sqrt(3 * 1.3125e-6) = 1.984 mm, close to the true 2 mm (a midpoint rule).
     assert!(
@@ -53,6 +55,8 @@ fn extents_and_radii_of_a_lattice_bar() {
     );
     assert!((m.axial_velocity + 50.0).abs() < 1e-12);
     assert_eq!(m.axial_force, 0.0, "no penetration at t = 0");
+    let row = bodies_csv_row(0.0, "bar", m);
+    assert_eq!(row.split(',').count(), BODIES_CSV_HEADER.split(',').count());
 }
 
 #[test]

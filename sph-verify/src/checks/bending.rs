@@ -691,19 +691,15 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) -> Che
                 vec![(lo, PERIOD_TARGET), (hi, PERIOD_TARGET)],
             ));
         }
-        match plot::loglog(
-            "Cantilever plate: period error against thin-plate theory",
-            xl,
-            "|T - T_thin| / T_thin",
-            &s,
-        ) {
-            Ok(svg) => {
-                rep.plot(name, svg);
-            }
-            Err(e) => {
-                rep.warn(format!("plot {name}: {e}"));
-            }
-        }
+        rep.plot_or_warn(
+            name,
+            plot::loglog(
+                "Cantilever plate: period error against thin-plate theory",
+                xl,
+                "|T - T_thin| / T_thin",
+                &s,
+            ),
+        );
     }
     let omega = 2.0 * std::f64::consts::PI / refs.0;
     let t_max = runs
@@ -734,19 +730,15 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) -> Che
             })
             .collect(),
     ));
-    match plot::linear(
-        "Cantilever plate: tip deflection (finest level per model)",
-        "t (ms)",
-        "tip deflection (mm)",
-        &s,
-    ) {
-        Ok(svg) => {
-            rep.plot("tip_deflection", svg);
-        }
-        Err(e) => {
-            rep.warn(format!("plot tip_deflection: {e}"));
-        }
-    }
+    rep.plot_or_warn(
+        "tip_deflection",
+        plot::linear(
+            "Cantilever plate: tip deflection (finest level per model)",
+            "t (ms)",
+            "tip deflection (mm)",
+            &s,
+        ),
+    );
     rep
 }
 

@@ -42,8 +42,10 @@ use std::fmt::Write as _;
 use std::time::Instant;
 
 use sph_core::diagnostics::EnergyNorm;
+use sph_core::measure::{body_measures, face_radii, BodyAxes};
 use sph_core::run::{build_solver, solver_config};
 use sph_core::scene::{Scene, SmoothingKind};
+use sph_core::solver::Solver;
 
 use crate::check::{Cell, Check, CheckContext, CheckError, CheckReport, Table, Tier};
 use crate::plot::{self, ColourMode, Series};
@@ -127,38 +129,23 @@ struct Shape {
     radius_centres: f64,
 }
 
-/// Length and footprint radii of one state (definitions in the module doc).
-fn measure(p: &sph_core::Particles<3>, dx: f64) -> Shape {
-    let x = &p.x;
-    let zmin = x.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
-    let zmax = x.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max);
-    let (mut rc, mut v_sum, mut vr2_sum) = (0.0f64, [0.0; 2], [0.0; 2]);
-    for i in (0..p.len()).filter(|&i| x[i][2] < zmin + dx) {
-        let r = x[i][0].hypot(x[i][1]);
-        let v = p.volume(i);
-        rc = rc.max(r);
-        for k in 0..2 {
-            if k == 0 || x[i][2] < zmin + 0.5 * dx {
-                v_sum[k] += v;
-                vr2_sum[k] += v * r * r;
-            }
-        }
-    }
-    // The lowest particle is in both slabs, so the sums are positive for any non-empty set.
-    let second_moment = |k: usize| {
-        if v_sum[k] > 0.0 {
-            (2.0 * vr2_sum[k] / v_sum[k]).sqrt()
-        } else {
-            0.0
-        }
+/// Length and footprint radii of one state (definitions in the module doc), from the
+/// measurements a scene run writes to `bodies.csv` (`sph_core::measure`): the bar is body 0,
+/// its axis `x = y = 0`.
+fn measure(solver: &Solver<3>, dx: f64) -> Shape {
+    let axes = BodyAxes {
+        centre: vec![[0.0, 0.0]],
+        axisymmetric: false,
     };
+    let m = &body_measures(solver, &axes, dx)[0];
+    let half_slab = face_radii(&solver.state.particles, &axes, &[m.axial_min], 0.5 * dx)[0].1;
     Shape {
-        length: zmax - zmin + dx,
-        length_centres: zmax - zmin,
-        radius: second_moment(0),
-        radius_half_slab: second_moment(1),
-        radius_max: rc + 0.5 * dx,
-        radius_centres: rc,
+        length: m.length + dx,
+        length_centres: m.length,
+        radius: m.face_radius_equivalent,
+        radius_half_slab: half_slab,
+        radius_max: m.face_radius_outer + 0.5 * dx,
+        radius_centres: m.face_radius_outer,
     }
 }
 
@@ -233,7 +220,7 @@ fn run_job(job: &Job) -> Outcome {
     solver.discard_last_good();
     out.particles = solver.len();
     let dx = job.dx();
-    out.initial = measure(&solver.state.particles, dx);
+    out.initial = measure(&solver, dx);
     let d0 = solver.diagnostics();
     for t in scene.output_schedule() {
         let mut dt_min = out.dt_min;
@@ -245,7 +232,7 @@ fn run_job(job: &Job) -> Outcome {
         out.dt_min = dt_min;
         let d = solver.diagnostics();
         let err = EnergyNorm::InitialKinetic.rel_err(&d, &d0);
-        out.history.push((t, measure(&solver.state.particles, dx), err));
+        out.history.push((t, measure(&solver, dx), err));
         out.eps_p_max = d.eps_p_max;
         out.aspect_max = out.aspect_max.max(d.aspect_max);
     }
@@ -1066,14 +1053,20 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
         rep.plot(name, svg);
     }
 
-    // Final shape, scalar beside tensor, at the finest resolution.
-    let sc = runs.iter().find(|(j, _)| {
-        j.n == finest && j.smoothing == SmoothingKind::ConstantScalar && j.hourglass.is_none()
-    });
-    let te = runs
-        .iter()
-        .find(|(j, _)| j.n == finest && j.smoothing == SmoothingKind::Tensor && j.hourglass.is_none());
-    if let (Some((ja, a)), Some((_, b))) = (sc, te) {
+    // Final shape, scalar beside tensor, at the finest resolution where both completed (a
+    // failed run's particles are the state it stopped in, not t = 80 us).
+    let pair_at = |n: usize| {
+        let find = |sm: SmoothingKind| {
+            runs.iter()
+                .find(|(j, o)| j.n == n && j.smoothing == sm && j.hourglass.is_none() && o.completed())
+        };
+        find(SmoothingKind::ConstantScalar).zip(find(SmoothingKind::Tensor))
+    };
+    let mut both: Vec<usize> = runs.iter().map(|(j, _)| j.n).collect();
+    both.sort_unstable();
+    both.dedup();
+    let shown = both.into_iter().rev().find_map(|n| pair_at(n).map(|p| (n, p)));
+    if let Some((n_shown, ((ja, a), (_, b)))) = shown {
         if !a.side.is_empty() && !b.side.is_empty() {
             let hi = a
                 .side_eps
@@ -1099,8 +1092,8 @@ fn build_report(tier: Tier, plan: &Plan, runs: &[(Job, Outcome)]) -> Result<Chec
                 plot::side_by_side(
                     &pa,
                     &pb,
-                    &format!("scalar h, t = 80 us, R0/dx = {finest}"),
-                    &format!("tensor h, t = 80 us, R0/dx = {finest}"),
+                    &format!("scalar h, t = 80 us, R0/dx = {n_shown}"),
+                    &format!("tensor h, t = 80 us, R0/dx = {n_shown}"),
                 ),
             );
         }

@@ -31,9 +31,11 @@
 use std::time::Instant;
 
 use sph_core::diagnostics::EnergyNorm;
+use sph_core::measure::{body_measures, BodyAxes};
 use sph_core::run::{build_solver, solver_config};
 use sph_core::scene::{Scene, SmoothingKind};
 use sph_core::smoothing::AnisotropyLimiter;
+use sph_core::solver::{Geometry, Solver};
 
 use crate::check::{Cell, Check, CheckContext, CheckError, CheckReport, Table, Tier};
 use crate::checks::taylor_anvil::{LENGTH_BAND_MM, LENGTH_REF_MM, RADIUS_BAND_MM, RADIUS_REF_MM};
@@ -294,24 +296,16 @@ fn scene_of(job: &Job) -> Result<Scene, String> {
     Ok(s)
 }
 
-/// Length, mushroom radius and second-moment radius at the wall of the particles (the last
-/// axis is the bar axis, the others radial).
-fn measure<const D: usize>(p: &sph_core::Particles<D>, dx: f64) -> (f64, f64, f64) {
-    let za = D - 1;
-    let r = |i: usize| (0..za).map(|k| p.x[i][k] * p.x[i][k]).sum::<f64>().sqrt();
-    let zmin = p.x.iter().map(|x| x[za]).fold(f64::INFINITY, f64::min);
-    let zmax = p.x.iter().map(|x| x[za]).fold(f64::NEG_INFINITY, f64::max);
-    let (mut rmax, mut v, mut vr2) = (0.0f64, 0.0, 0.0);
-    for i in 0..p.len() {
-        let z = p.x[i][za];
-        rmax = rmax.max(r(i));
-        if z < zmin + dx {
-            v += p.volume(i);
-            vr2 += p.volume(i) * r(i) * r(i);
-        }
-    }
-    let moment = if v > 0.0 { (2.0 * vr2 / v).sqrt() } else { 0.0 };
-    (zmax - zmin + dx, rmax + 0.5 * dx, moment)
+/// Length, mushroom radius and second-moment radius at the wall, from the measurements a
+/// scene run writes to `bodies.csv` (`sph_core::measure`): the bar is body 0, its axis the
+/// origin of the lateral coordinates (`r = 0` in RZ).
+fn measure<const D: usize>(solver: &Solver<D>, geometry: Geometry, dx: f64) -> (f64, f64, f64) {
+    let axes = BodyAxes {
+        centre: vec![[0.0, 0.0]],
+        axisymmetric: geometry == Geometry::Axisymmetric,
+    };
+    let m = &body_measures(solver, &axes, dx)[0];
+    (m.length + dx, m.radius_outer + 0.5 * dx, m.face_radius_equivalent)
 }
 
 fn run_dim<const D: usize>(scene: &Scene, dx: f64, row: &mut Row) {
@@ -339,7 +333,7 @@ fn run_dim<const D: usize>(scene: &Scene, dx: f64, row: &mut Row) {
         row.aspect_max = row.aspect_max.max(d.aspect_max);
         row.eps_p_max = d.eps_p_max;
     }
-    (row.length, row.radius, row.radius_moment) = measure(&solver.state.particles, dx);
+    (row.length, row.radius, row.radius_moment) = measure(&solver, scene.geometry, dx);
     row.steps = solver.state.step;
 }
 
@@ -875,14 +869,10 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckReport {
     ] {
         let mut s = series(q, |j, _| j.n as f64);
         s.extend(band(b.0, b.1, xs));
-        match plot::linear(&format!("Taylor anvil RZ: {title}"), "R0 / dx", title, &s) {
-            Ok(svg) => {
-                rep.plot(name, svg);
-            }
-            Err(e) => {
-                rep.warn(format!("plot {name}: {e}"));
-            }
-        }
+        rep.plot_or_warn(
+            name,
+            plot::linear(&format!("Taylor anvil RZ: {title}"), "R0 / dx", title, &s),
+        );
     }
     for (name, q, reference) in [
         (
@@ -906,19 +896,15 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckReport {
                 Series::new(sm.name(), pts)
             })
             .collect();
-        match plot::loglog(
-            "Taylor anvil RZ: error against run time (one thread)",
-            "wall time (s)",
-            "relative error vs band centre",
-            &s,
-        ) {
-            Ok(svg) => {
-                rep.plot(name, svg);
-            }
-            Err(e) => {
-                rep.warn(format!("plot {name}: {e}"));
-            }
-        }
+        rep.plot_or_warn(
+            name,
+            plot::loglog(
+                "Taylor anvil RZ: error against run time (one thread)",
+                "wall time (s)",
+                "relative error vs band centre",
+                &s,
+            ),
+        );
     }
     rep
 }

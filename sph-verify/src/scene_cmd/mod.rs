@@ -236,6 +236,7 @@ fn last_good_csv<const D: usize>(st: &State<D>) -> String {
 /// as they are written.
 struct TimeSeries {
     file: BufWriter<fs::File>,
+    header: String,
 }
 
 impl TimeSeries {
@@ -246,7 +247,32 @@ impl TimeSeries {
     fn with_header(path: &Path, header: &str) -> std::io::Result<Self> {
         let mut file = BufWriter::new(fs::File::create(path)?);
         writeln!(file, "{header}")?;
-        Ok(Self { file })
+        Ok(Self {
+            file,
+            header: header.to_owned(),
+        })
+    }
+
+    /// Append the rows of `earlier` (the same series written by the checkpointed run) up to
+    /// time `t`. An empty `earlier` (no file) carries nothing; one with another header (written
+    /// by another version, or for other probes) is refused rather than mixed in.
+    fn carry(&mut self, earlier: &str, t: f64, name: &str) -> Result<(), String> {
+        match earlier.lines().next() {
+            None => return Ok(()),
+            Some(h) if h != self.header => {
+                return Err(format!(
+                    "{name} beside the checkpoint has other columns than this run writes \
+                     (`{h}` against `{}`): written by another version or scene; move it away \
+                     to restart without its earlier rows",
+                    self.header
+                ))
+            }
+            Some(_) => {}
+        }
+        rows_up_to(earlier, t)
+            .iter()
+            .try_for_each(|r| self.raw_row(r))
+            .map_err(|e| format!("cannot write {name}: {e}"))
     }
 
     fn row(&mut self, d: &Diagnostics, d0: &Diagnostics) -> std::io::Result<()> {
@@ -544,12 +570,8 @@ fn run_dim<const D: usize>(
             .and_then(|c| {
                 driver = decode_driver(&c.driver)
                     .map_err(|e| format!("{}: not a checkpoint of `sph-verify scene` ({e})", ck.display()))?;
-                let beside = ck.with_file_name("timeseries.csv");
-                let rows =
-                    fs::read_to_string(&beside).map_or_else(|_| Vec::new(), |s| rows_up_to(&s, c.time()));
-                rows.iter()
-                    .try_for_each(|r| series.raw_row(r))
-                    .map_err(|e| format!("cannot write timeseries.csv: {e}"))?;
+                let beside = fs::read_to_string(ck.with_file_name("timeseries.csv")).unwrap_or_default();
+                series.carry(&beside, c.time(), "timeseries.csv")?;
                 // The measurement series so far, from beside the checkpoint too.
                 for (name, out) in [
                     ("bodies.csv", Some(&mut body_series)),
@@ -558,10 +580,7 @@ fn run_dim<const D: usize>(
                 ] {
                     let Some(out) = out else { continue };
                     let text = fs::read_to_string(ck.with_file_name(name)).unwrap_or_default();
-                    rows_up_to(&text, c.time())
-                        .iter()
-                        .try_for_each(|r| out.raw_row(r))
-                        .map_err(|e| format!("cannot write {name}: {e}"))?;
+                    out.carry(&text, c.time(), name)?;
                 }
                 Ok(())
             });

@@ -160,6 +160,13 @@ fn restart_from_checkpoint_reproduces_the_time_series() {
     let len = m["measures"]["left"]["final"]["length"].as_f64().unwrap();
     assert!(len > 0.15e-3 && len < 0.25e-3, "left plate length {len}");
 
+    // A series beside the checkpoint with other columns (another version) is refused, not mixed.
+    let bodies_path = a.join("plates/bodies.csv");
+    fs::write(&bodies_path, bodies.replacen("face_radius_equivalent,", "", 1)).unwrap();
+    let e = run_scene_from(&scene, &b, false, &no, None, Some(&ck)).unwrap_err();
+    assert!(e.contains("bodies.csv") && e.contains("other columns"), "{e}");
+    fs::write(&bodies_path, &bodies).unwrap();
+
     let other = dir.join("other.toml");
     fs::write(&other, PLATES.replace("300.0", "200.0")).unwrap();
     let e = run_scene_from(&other, &b, false, &no, None, Some(&ck)).unwrap_err();

@@ -353,37 +353,25 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
         let name = format!("{q}_vs_n");
         let title = format!("{} (um)", q.replace('_', " "));
         let s = series(&|_, r| g(&r.m) * 1e6);
-        match plot::linear(
-            &format!("Impact RZ: {title} at the end time"),
-            "R0 / dx",
-            &title,
-            &s,
-        ) {
-            Ok(svg) => {
-                rep.plot(name, svg);
-            }
-            Err(e) => {
-                rep.warn(format!("plot {name}: {e}"));
-            }
-        }
+        rep.plot_or_warn(
+            &name,
+            plot::linear(
+                &format!("Impact RZ: {title} at the end time"),
+                "R0 / dx",
+                &title,
+                &s,
+            ),
+        );
     }
     let s = series(&|_, r| r.wall.max(1e-3));
-    match plot::loglog("Impact RZ: cost (one thread)", "R0 / dx", "wall time (s)", &s) {
-        Ok(svg) => {
-            rep.plot("wall_vs_n", svg);
-        }
-        Err(e) => {
-            rep.warn(format!("plot wall_vs_n: {e}"));
-        }
-    }
+    rep.plot_or_warn(
+        "wall_vs_n",
+        plot::loglog("Impact RZ: cost (one thread)", "R0 / dx", "wall time (s)", &s),
+    );
     let s = series(&|_, r| r.steps as f64);
-    match plot::loglog("Impact RZ: steps to the end time", "R0 / dx", "steps", &s) {
-        Ok(svg) => {
-            rep.plot("steps_vs_n", svg);
-        }
-        Err(e) => {
-            rep.warn(format!("plot steps_vs_n: {e}"));
-        }
-    }
+    rep.plot_or_warn(
+        "steps_vs_n",
+        plot::loglog("Impact RZ: steps to the end time", "R0 / dx", "steps", &s),
+    );
     rep
 }
