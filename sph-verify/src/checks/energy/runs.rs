@@ -1,0 +1,300 @@
+//! Parts 2 and 3 of `energy`: the particle sets and the solver of a run, and the run itself
+//! with its conservation measurements.
+
+use std::time::Instant;
+
+use sph_core::diagnostics::{cross3, pad3, EnergyNorm};
+use sph_core::operator::OperatorConfig;
+use sph_core::solver::{EnergyUpdate, IsolatedParticles, Solver, SolverConfig, State};
+use sph_core::{Domain, Mat, Particles, Vect};
+
+use super::{norm3, sub3, Case, RunResult, RunSpec, DX, ETA, UNSTABLE_EXCESS, VISCOSITY};
+
+/// A free block of `n^D` particles with a smooth initial velocity field: a sine shear, a
+/// uniform expansion and a rigid rotation, `v_k = 20 sin(pi xi_(k+1)) + 30 (xi_k - 1/2)` m/s
+/// plus `omega x (x - x_c)` with `|omega| L/2 = 15 m/s`, `xi = x / L`.
+fn vibration_block<const D: usize>(n: usize, rho0: f64) -> Particles<D> {
+    let mut p = Particles::<D>::new();
+    let l = n as f64 * DX;
+    let omega = [0.3, -0.5, 1.0];
+    let onorm = norm3(omega);
+    let w = 15.0 / (0.5 * l) / onorm;
+    for flat in 0..n.pow(D as u32) {
+        let mut x = Vect::<D>::zeros();
+        let mut r = flat;
+        for k in 0..D {
+            x[k] = ((r % n) as f64 + 0.5) * DX;
+            r /= n;
+        }
+        let mut v = Vect::<D>::zeros();
+        for k in 0..D {
+            v[k] = 20.0 * (std::f64::consts::PI * x[(k + 1) % D] / l).sin() + 30.0 * (x[k] / l - 0.5);
+        }
+        let rc = pad3(&x.map(|c| c - 0.5 * l));
+        let om = if D == 2 {
+            [0.0, 0.0, w * onorm]
+        } else {
+            [w * omega[0], w * omega[1], w * omega[2]]
+        };
+        let rot = cross3(om, rc);
+        for k in 0..D {
+            v[k] += rot[k];
+        }
+        p.push(x, v, rho0 * DX.powi(D as i32), rho0, ETA * DX, 0, 0);
+    }
+    p
+}
+
+/// A target block (`target` particles per axis, below `x_(D-1) = 0`) and a projectile block
+/// on top of it (continuing the lattice, shifted off-centre by 2 spacings along `x_0`) moving
+/// at `-speed` along `x_(D-1)`.
+pub(super) fn impact_blocks<const D: usize>(
+    target: &[usize; 3],
+    projectile: &[usize; 3],
+    speed: f64,
+    rho0: f64,
+) -> Particles<D> {
+    let mut p = Particles::<D>::new();
+    let m = rho0 * DX.powi(D as i32);
+    let up = D - 1;
+    for (body, dims) in [(0u32, target), (1u32, projectile)] {
+        let count: usize = dims[..D].iter().product();
+        for flat in 0..count {
+            let mut x = Vect::<D>::zeros();
+            let mut r = flat;
+            for k in 0..D {
+                let i = r % dims[k];
+                r /= dims[k];
+                x[k] = if k == up {
+                    if body == 0 {
+                        -((i as f64) + 0.5) * DX
+                    } else {
+                        ((i as f64) + 0.5) * DX
+                    }
+                } else {
+                    let shift = if body == 1 {
+                        (target[k] - projectile[k]) / 2 + if k == 0 { 2 } else { 0 }
+                    } else {
+                        0
+                    };
+                    ((i + shift) as f64 + 0.5) * DX
+                };
+            }
+            let mut v = Vect::<D>::zeros();
+            if body == 1 {
+                v[up] = -speed;
+            }
+            p.push(x, v, m, rho0, ETA * DX, body, 0);
+        }
+    }
+    p
+}
+
+fn solver_config(spec: &RunSpec) -> SolverConfig {
+    SolverConfig {
+        smoothing: spec.smoothing,
+        operator: OperatorConfig {
+            correction: spec.variant,
+            ..Default::default()
+        },
+        fixed_dt: spec.fixed_dt,
+        cfl: spec.cfl,
+        hourglass: spec.hourglass,
+        energy_update: spec.update,
+        viscosity: spec.viscosity.then_some(VISCOSITY),
+        // A particle knocked out of its neighbourhood (spall of the weaker variants at
+        // 800 m/s) flies on ballistically, counted in `isolated_events`: the budget is what
+        // this check measures, and a lone particle keeps it.
+        isolated: IsolatedParticles::Ballistic,
+        ..Default::default()
+    }
+}
+
+pub(super) fn build_solver<const D: usize>(spec: &RunSpec) -> Result<Solver<D>, String> {
+    let mat = spec.material.material();
+    let p: Particles<D> = match spec.case {
+        Case::Vibration => vibration_block::<D>(spec.target[0], mat.rho0),
+        Case::Impact { speed } => impact_blocks::<D>(&spec.target, &spec.projectile, speed, mat.rho0),
+    };
+    let n = p.len();
+    let mut s = Solver::new(
+        State::new(p, vec![None; n]),
+        vec![mat],
+        Domain::open(),
+        solver_config(spec),
+    )
+    .map_err(|e| format!("setup: {e}"))?;
+    s.discard_last_good();
+    Ok(s)
+}
+
+/// Momentum and angular momentum about `c` of the current state.
+fn momenta<const D: usize>(s: &Solver<D>, c: &Vect<D>) -> ([f64; 3], [f64; 3]) {
+    let p = &s.state.particles;
+    let mut mom = [0.0; 3];
+    let mut ang = [0.0; 3];
+    for i in 0..p.len() {
+        let mv = pad3(&(p.v[i] * p.m[i]));
+        let j = cross3(pad3(&(p.x[i] - c)), mv);
+        for k in 0..3 {
+            mom[k] += mv[k];
+            ang[k] += j[k];
+        }
+    }
+    (mom, ang)
+}
+
+/// The semi-discrete identity on the solver's current state: forces and `L(v)` of the same
+/// operator, relative to `sum |v . F|`.
+fn solver_identity<const D: usize>(s: &Solver<D>) -> f64 {
+    let v = &s.state.particles.v;
+    let sv = s.stress_volume();
+    let mut a = 0.0;
+    let mut b = 0.0;
+    let mut scale = 0.0;
+    for i in 0..v.len() {
+        let vf = v[i].dot(&s.forces()[i]);
+        a += vf;
+        scale += vf.abs();
+        let l = &s.velocity_gradient()[i];
+        b += sv[i].dot(&((l + l.transpose()) * 0.5));
+    }
+    if scale > 0.0 {
+        (a + b).abs() / scale
+    } else {
+        0.0
+    }
+}
+
+fn run_one<const D: usize>(spec: &RunSpec) -> RunResult {
+    let mut res = RunResult {
+        spec: spec.clone(),
+        particles: 0,
+        steps: 0,
+        end_time: 0.0,
+        energy_err: 0.0,
+        energy_err_run: 0.0,
+        energy_err_held: 0.0,
+        energy_growth: 1.0,
+        energy_err_final: 0.0,
+        energy_change_final: 0.0,
+        predicted_change: None,
+        momentum_err: 0.0,
+        angular_err: 0.0,
+        momentum_err_run: 0.0,
+        angular_err_run: 0.0,
+        identity_err: 0.0,
+        eps_p_max: 0.0,
+        fallbacks: 0,
+        isolated: 0,
+        unstable_from: None,
+        wall: 0.0,
+        history: Vec::new(),
+        error: None,
+    };
+    let t_setup = Instant::now();
+    let mut s = match build_solver::<D>(spec) {
+        Ok(s) => s,
+        Err(e) => {
+            res.error = Some(e);
+            return res;
+        }
+    };
+    res.wall += t_setup.elapsed().as_secs_f64();
+    let p = &s.state.particles;
+    res.particles = p.len();
+    let mtot: f64 = p.m.iter().sum();
+    let c: Vect<D> = p.x.iter().zip(&p.m).map(|(x, m)| x * *m).sum::<Vect<D>>() / mtot;
+    let pscale: f64 = p.m.iter().zip(&p.v).map(|(m, v)| m * v.norm()).sum();
+    let jscale: f64 = (0..p.len())
+        .map(|i| p.m[i] * (p.x[i] - c).norm() * p.v[i].norm())
+        .sum();
+    let d0 = s.diagnostics();
+    let e_ref = EnergyNorm::InitialKineticInternal.scale(&d0);
+    let mut held = e_ref + d0.boundary_work.abs();
+    let (p0, j0) = momenta(&s, &c);
+    res.identity_err = solver_identity(&s);
+    let explicit = spec.update == EnergyUpdate::Explicit;
+    // Stress-volume and velocity gradient of the previous step by particle id (the solver
+    // re-sorts its particles).
+    let by_id = |s: &Solver<D>| -> (Vec<Mat<D>>, Vec<Mat<D>>) {
+        let n = s.len();
+        let mut sv = vec![Mat::<D>::zeros(); n];
+        let mut l = vec![Mat::<D>::zeros(); n];
+        for (k, &id) in s.state.particles.id.iter().enumerate() {
+            sv[id as usize] = s.stress_volume()[k];
+            l[id as usize] = s.velocity_gradient()[k];
+        }
+        (sv, l)
+    };
+    let mut prev = if explicit { Some(by_id(&s)) } else { None };
+    let mut predicted = 0.0;
+    for _ in 0..spec.steps {
+        let t = Instant::now();
+        let r = s.step();
+        res.wall += t.elapsed().as_secs_f64();
+        if let Err(e) = r {
+            res.error = Some(e.to_string());
+            break;
+        }
+        if let Some((sv0, l0)) = &prev {
+            let (sv1, l1) = by_id(&s);
+            let dt = s.dt_last;
+            for i in 0..sv1.len() {
+                let l = (l0[i] + l1[i]) * 0.5;
+                predicted -= 0.5 * dt * (sv1[i] - sv0[i]).dot(&((l + l.transpose()) * 0.5));
+            }
+            prev = Some((sv1, l1));
+        }
+        let d = s.diagnostics();
+        let signed = (d.total - d0.total) / e_ref;
+        let e = signed.abs();
+        held = held.max(d.kinetic + d.internal.abs() + d.boundary_work.abs());
+        res.energy_err_held = res.energy_err_held.max((d.total - d0.total).abs() / held);
+        res.energy_err_run = res.energy_err_run.max(e);
+        res.energy_err_final = e;
+        res.energy_change_final = signed;
+        res.history.push((d.t, e));
+        let (pm, jm) = momenta(&s, &c);
+        let (em, ej) = (norm3(sub3(pm, p0)) / pscale, norm3(sub3(jm, j0)) / jscale);
+        res.momentum_err_run = res.momentum_err_run.max(em);
+        res.angular_err_run = res.angular_err_run.max(ej);
+        // The conservation targets judge the stable window (see `RunResult::energy_err`),
+        // which includes the onset step itself: a jump in energy cannot hide as an onset.
+        if res.unstable_from.is_none() {
+            res.energy_err = res.energy_err.max(e);
+            res.momentum_err = res.momentum_err.max(em);
+            res.angular_err = res.angular_err.max(ej);
+            // Only where energy is conserved does a kinetic-energy excess mean instability
+            // (the explicit update drifts by construction).
+            if !explicit && d.kinetic > (d0.kinetic + d0.internal) * (1.0 + UNSTABLE_EXCESS) {
+                res.unstable_from = Some(s.state.step);
+            }
+        }
+        res.identity_err = res.identity_err.max(solver_identity(&s));
+        res.eps_p_max = d.eps_p_max;
+    }
+    res.energy_growth = held / e_ref;
+    if explicit {
+        res.predicted_change = Some(predicted / e_ref);
+    }
+    res.steps = s.state.step;
+    res.end_time = s.state.t;
+    res.fallbacks = s.fallbacks_total;
+    res.isolated = s.isolated_events;
+    res
+}
+
+pub(super) fn run_dispatch(spec: &RunSpec) -> RunResult {
+    match spec.dim {
+        2 => run_one::<2>(spec),
+        3 => run_one::<3>(spec),
+        _ => run_one::<1>(spec),
+    }
+}
+
+/// Observed order between errors at `dt` and `dt / 2`; `None` when either is round-off.
+pub(super) fn order(e_coarse: f64, e_fine: f64) -> Option<f64> {
+    (e_coarse > 1e-13 && e_fine > 1e-13 && e_coarse.is_finite() && e_fine.is_finite())
+        .then(|| (e_coarse / e_fine).log2())
+}
