@@ -31,7 +31,7 @@ pub(super) fn plots(
     if let (Some(a), Some(b)) = (expl.first(), expl.last()) {
         let (x0, y0, x1) = (a.dt, a.run.energy_err, b.dt);
         for p in [1.0, 2.0] {
-            series.push(Series::new(
+            series.push(Series::reference(
                 format!("slope {p}"),
                 vec![(x0, y0), (x1, y0 * (x1 / x0).powf(p))],
             ));

@@ -62,7 +62,7 @@ pub(super) fn profile_plot(
             .map(|&(x, y)| (x.clamp(lo, hi) * 1e3, y * scale))
             .collect();
         exact_pts.dedup();
-        let mut series = vec![Series::new("exact", exact_pts)];
+        let mut series = vec![Series::reference("exact", exact_pts)];
         for r in runs {
             let pr = &r.profile;
             let vals: &[f64] = match k {
@@ -116,7 +116,7 @@ pub(super) fn error_plots(case: &Case, runs: &[&Outcome]) -> Result<(String, Str
     // Slope-1 and slope-2 guides through the coarsest plateau-stress point.
     if let (Some(&(x0, y0)), Some(&(x1, _))) = (by_dx[2].points.first(), by_dx[2].points.last()) {
         for p in [1.0, 2.0] {
-            by_dx.push(Series::new(
+            by_dx.push(Series::reference(
                 format!("slope {p}"),
                 vec![(x0, y0), (x1, y0 * (x1 / x0).powf(p))],
             ));

@@ -28,7 +28,7 @@ pub(super) fn error_plot(
     if let Some(first) = series.first() {
         if let (Some(&(x0, y0)), Some(&(x1, _))) = (first.points.first(), first.points.last()) {
             // Offset by a factor 2 below the first curve, so that it stays visible.
-            series.push(Series::new(
+            series.push(Series::reference(
                 "slope -2 (guide)",
                 vec![(x0, 0.5 * y0), (x1, 0.5 * y0 * (x0 / x1).powi(2))],
             ));
