@@ -158,20 +158,24 @@ def measure(args, code, rep, rows):
         "dt_ns": d_t / d_steps * 1e9,
         "particles": s["particles"],
         "steps": (s["steps"], l["steps"]),
+        "window_us": (s["sim_time"] * 1e6, l["sim_time"] * 1e6),
         "whole_long_us": l["user_s"] / (l["steps"] * l["particles"]) * 1e6,
         "neighbours": s["neighbours"],
     }
 
 
 def machine():
-    model = "unknown"
+    """The CPU's model name with family, model and stepping ("AMD EPYC" alone is printed for
+    Zen 1 and Zen 4 guests alike), and the number of CPUs."""
+    info = {}
     try:
         for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
+            key, _, value = line.partition(":")
+            info.setdefault(key.strip(), value.strip())
     except OSError:
         pass
+    model = (f"{info.get('model name', 'unknown')} (family {info.get('cpu family', '?')}"
+             f" model {info.get('model', '?')} stepping {info.get('stepping', '?')})")
     return model, os.cpu_count()
 
 
@@ -179,7 +183,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--core", type=int, default=1, help="core every run is pinned to (taskset -c)")
-    ap.add_argument("--lammps-steps", type=int, default=150,
+    ap.add_argument("--lammps-steps", type=int, default=250,
                     help="steps of the short LAMMPS run (the long one has twice as many)")
     ap.add_argument("--project-end", type=float, default=2.5e-6,
                     help="simulated end time (s) of the short project run (the long one: twice)")
@@ -256,8 +260,8 @@ def main():
           f"{args.project_end * 1e6:g}/{2 * args.project_end * 1e6:g} us.")
     print()
     print("| code | particles | steps (short / long) | mean dt | us per particle-step per core (min / median)"
-          " | smd/tlsph time / this (min; median) | CPU s per simulated us (median) | whole long run, incl. set-up (median) |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+          " | smd/tlsph time / this (min; median) | simulated window (short to long end) | CPU s per simulated us in it (median) | whole long run, incl. set-up (median) |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     ref = "tlsph" if "tlsph" in codes else None
     for code in codes:
         steps = results[code][0]["steps"]
@@ -268,7 +272,12 @@ def main():
         print(f"| {CODES[code][2]} | {results[code][0]['particles']} | {steps[0]} / {steps[1]} |"
               f" {med(code, 'dt_ns'):.2f} ns | {mn(code, 'us_per_particle_step'):.2f} /"
               f" {med(code, 'us_per_particle_step'):.2f} | {ratio} |"
+              f" {results[code][0]['window_us'][0]:.2f}-{results[code][0]['window_us'][1]:.2f} us |"
               f" {med(code, 'cpu_s_per_sim_us'):.2f} | {med(code, 'whole_long_us'):.2f} us |")
+    print()
+    print("mean dt = (simulated time of the long run - that of the short run) / (difference in steps);"
+          " CPU s per simulated us over the same window. The last column is the long run's user CPU"
+          " over all its particle-steps, set-up included.")
     print()
     print("Per repeat (us per particle-step per core): " + "; ".join(
         f"{c} " + " ".join(f"{m['us_per_particle_step']:.2f}" for m in results[c]) for c in codes))
