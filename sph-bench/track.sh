@@ -3,8 +3,8 @@
 # machine-tagged history reports/bench_history.csv and compare each with the last entry of the
 # same benchmark from the same CPU model.
 #
-#   sph-bench/track.sh [--bench core|step]... [--history FILE] [--no-run] [--dry-run]
-#                      [--table] [FILTER] [-- CRITERION_ARGS...]
+#   sph-bench/track.sh [--bench core|step]... [--history FILE] [--noise PERCENT] [--no-run]
+#                      [--dry-run] [--table] [FILTER] [-- CRITERION_ARGS...]
 #
 #   sph-bench/track.sh 3d_n10648                  # the core benchmarks of the 10^4 3D set
 #   sph-bench/track.sh --bench step 3d_n97336     # the 3D whole-step benchmarks
@@ -21,11 +21,18 @@
 #   else the mean, with its 95 % confidence interval, per iteration)
 #
 # A benchmark is flagged REGRESSION when its new interval lies wholly above the previous
-# entry's (lower_ns > previous upper_ns), "faster" when wholly below; otherwise "same" (within
-# the measured noise). Exit code 3 if any regression was flagged (the rows are appended
-# anyway), so a caller can act on it. --no-run reads the estimates of the last run instead of
-# running; --dry-run compares and prints without appending. Needs cargo and python3 (standard
-# library only). Not run by CI (.ci/run keeps the `cargo bench -- --test` smoke run).
+# entry's widened by the run-to-run noise (lower_ns > previous upper_ns x (1 + PERCENT/100)),
+# "faster" when wholly below (upper_ns < previous lower_ns x (1 - PERCENT/100)); otherwise
+# "same". PERCENT (--noise, default 10) is there because criterion's interval is a within-run
+# statistic: two runs of one commit on the shared 2-core machine differed by 5-45 %, well outside
+# it (reports/BENCHMARKS.md, "Performance history"); --noise 0 compares the intervals alone.
+# Exit code 3 if any regression was flagged (the rows are appended anyway).
+#
+# --no-run reads the estimates of the last run instead of running (FILTER then keeps the
+# benchmark ids that contain it); --dry-run compares and prints without appending; --table
+# prints the latest entry of each benchmark on this CPU as a Markdown table. Needs cargo and
+# python3 (standard library only). Not run by CI (.ci/run keeps the `cargo bench -- --test`
+# smoke run).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 repo="$(cd "$here/.." && pwd)"
@@ -37,6 +44,7 @@ run=1
 dry=0
 table=0
 baseline=track
+noise=10
 
 die() { echo "track.sh: error: $*" >&2; exit 1; }
 
@@ -44,10 +52,11 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --bench) [ $# -ge 2 ] || die "--bench needs a name"; benches+=(--bench "$2"); shift 2 ;;
     --history) [ $# -ge 2 ] || die "--history needs a file"; history="$2"; shift 2 ;;
+    --noise) [ $# -ge 2 ] || die "--noise needs a percentage"; noise="$2"; shift 2 ;;
     --no-run) run=0; shift ;;
     --dry-run) dry=1; shift ;;
     --table) table=1; run=0; shift ;;
-    -h|--help) sed -n '2,31p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
     --) shift; extra=("$@"); break ;;
     -*) die "unknown option $1 (criterion options go after --)" ;;
     *) filter+=("$1"); shift ;;
@@ -78,12 +87,18 @@ else
   newer=""
 fi
 
-python3 - "$history" "$crit" "$baseline" "$newer" "$commit" "$cpu" "$dry" "$table" "${filter[@]}" <<'PY'
+python3 - "$history" "$crit" "$baseline" "$newer" "$commit" "$cpu" "$dry" "$table" "$noise" \
+  "${filter[@]}" <<'PY'
 import csv, datetime, json, os, sys
 from pathlib import Path
 
-history, crit, baseline, newer, commit, cpu, dry, table = sys.argv[1:9]
-filters = sys.argv[9:]
+history, crit, baseline, newer, commit, cpu, dry, table, noise = sys.argv[1:10]
+filters = sys.argv[10:]
+try:
+    noise = float(noise) / 100.0
+    assert 0.0 <= noise < 1.0
+except (ValueError, AssertionError):
+    sys.exit(f"track.sh: error: --noise must be a percentage in [0, 100), got {sys.argv[9]!r}")
 dry, table = dry == "1", table == "1"
 FIELDS = ["date", "commit", "cpu_model", "benchmark", "estimate_ns", "lower_ns", "upper_ns"]
 
@@ -124,6 +139,8 @@ if root.is_dir():
         if cut is not None and est.stat().st_mtime < cut:
             continue  # not written by this run
         bench = json.loads((est.parent / "benchmark.json").read_text())
+        if cut is None and not all(f in bench["full_id"] for f in filters):
+            continue
         e = json.loads(est.read_text())
         stat = e.get("slope") or e["mean"]
         ci = stat["confidence_interval"]
@@ -147,12 +164,12 @@ for name, est, lo, hi in sorted(found):
     else:
         plo, phi, pest = float(prev["lower_ns"]), float(prev["upper_ns"]), float(prev["estimate_ns"])
         change = f"{(est / pest - 1) * 100:+.1f} % vs {fmt(pest)} ({prev['commit']}, {prev['date'][:10]})"
-        if lo > phi:
+        if lo > phi * (1.0 + noise):
             verdict, regressions = f"REGRESSION {change}", regressions + 1
-        elif hi < plo:
+        elif hi < plo * (1.0 - noise):
             verdict = f"faster {change}"
         else:
-            verdict = f"same (intervals overlap) {change}"
+            verdict = f"same (within the intervals +-{noise * 100:g} %) {change}"
     print(f"{name:58s} {fmt(est):>12s} {fmt(lo):>12s} - {fmt(hi):>12s}  {verdict}")
     new_rows.append(dict(zip(FIELDS, [now, commit, cpu, name, f"{est:.1f}", f"{lo:.1f}", f"{hi:.1f}"])))
 
@@ -167,6 +184,7 @@ else:
         w.writerows(new_rows)
     print(f"\nappended {len(new_rows)} rows to {history}")
 if regressions:
-    print(f"{regressions} regression(s) beyond the measured interval", file=sys.stderr)
+    print(f"{regressions} regression(s) beyond the measured interval and {noise * 100:g} % noise",
+          file=sys.stderr)
     sys.exit(3)
 PY
