@@ -72,9 +72,9 @@ def run_timed(cmd, env, log_path):
     return ru.ru_utime, wall
 
 
-def run_lammps(args, variant, nsteps, tag):
-    log = args.out / f"lammps-{variant}-{tag}.log"
-    screen = args.out / f"lammps-{variant}-{tag}.screen"
+def run_lammps(args, variant, nsteps, tag, rep):
+    log = args.out / f"lammps-{variant}-{tag}-r{rep}.log"
+    screen = args.out / f"lammps-{variant}-{tag}-r{rep}.screen"
     env = dict(os.environ, OMP_NUM_THREADS="1")
     env["LD_LIBRARY_PATH"] = ":".join(filter(None, [str(args.mpi_dir), env.get("LD_LIBRARY_PATH", "")]))
     cmd = ["taskset", "-c", str(args.core), str(args.lmp), "-in", str(HERE / "in.taylor_bar"),
@@ -111,7 +111,7 @@ def project_scene(variant, end, tag):
     return name, s
 
 
-def run_project(args, variant, end, tag):
+def run_project(args, variant, end, tag, rep):
     name, text = project_scene(variant, end, tag)
     toml = args.out / f"{name}.toml"
     toml.write_text(text)
@@ -120,14 +120,15 @@ def run_project(args, variant, end, tag):
     env = dict(os.environ, RAYON_NUM_THREADS="1")
     cmd = ["taskset", "-c", str(args.core), str(args.sph_verify), "scene", str(toml),
            "--out", str(out), "--no-progress"]
-    user, wall = run_timed(cmd, env, args.out / f"{name}.log")
+    log = args.out / f"{name}-r{rep}.log"
+    user, wall = run_timed(cmd, env, log)
     metrics = json.loads((out / name / "metrics.json").read_text())
     if not metrics.get("completed"):
         fail(f"{out / name}/metrics.json: run did not complete ({metrics.get('error')})")
     return {
         "particles": metrics["particles"], "steps": metrics["steps"], "sim_time": metrics["time"],
         "neighbours": float("nan"), "user_s": user, "wall_s": wall,
-        "loop_s": metrics["wall_seconds"], "log": str(args.out / f"{name}.log"),
+        "loop_s": metrics["wall_seconds"], "log": str(log),
     }
 
 
@@ -136,9 +137,9 @@ def measure(args, code, rep, rows):
     pair = {}
     for tag, factor in (("short", 1), ("long", 2)):
         if kind == "lammps":
-            r = run_lammps(args, variant, args.lammps_steps * factor, tag)
+            r = run_lammps(args, variant, args.lammps_steps * factor, tag, rep)
         else:
-            r = run_project(args, variant, args.project_end * factor, tag)
+            r = run_project(args, variant, args.project_end * factor, tag, rep)
         r.update(code=code, rep=rep, length=tag)
         rows.append(r)
         pair[tag] = r
