@@ -10,11 +10,12 @@
 //! corrected gradient does not see. The stabilisation is the energy
 //!
 //! ```text
-//! E_hg = 1/2 sum_i sum_j kappa_ij |e_ij|^2,   kappa_ij = alpha M_i V_i (V_j W0_ij) / |X_ij|^2
+//! E_hg = 1/2 sum_i sum_j kappa_ij |e_ij|^2,
+//! kappa_ij = alpha M_i V_i (V_j W0_ij) / max(|X_ij|^2, (l_i / 2)^2)
 //! ```
 //!
 //! (`alpha` the coefficient, `M_i` the shear modulus, or the bulk modulus for a fluid, `W0` the
-//! uncorrected kernel at reference), and its force is the exact gradient
+//! uncorrected kernel at reference, `l_i` the particle spacing: [`pair_distance_floor_sq`]), and its force is the exact gradient
 //! `F_n = -dE_hg/dx_n = a_n - sum_{i : n in N0(i)} [kappa_in e_in - B_i (V_n g0_in)]` with
 //! `a_i = sum_j kappa_ij e_ij`, `B_i = sum_j kappa_ij e_ij X_ij^T`. It conserves linear and
 //! angular momentum (`E_hg` is invariant under translations and rotations) and vanishes on
@@ -46,6 +47,16 @@ pub struct HourglassControl<const D: usize> {
     /// Per-particle share of the stored energy (summed in particle order, so the total does
     /// not depend on the thread count).
     energy: Vec<f64>,
+}
+
+/// The floor `(l_i / 2)^2` of `|X_ij|^2` in the stiffness, `l_i = A_i^(1/D)` the particle
+/// spacing from its (meridional, in RZ) volume `A_i`: a reference pair closer than half a
+/// spacing (two particles squeezed together by the flow before a renewal, METHOD.md §10.4) is
+/// stiffened no more than one at half a spacing. A lattice has no such pair, so its stiffness
+/// is `1 / |X_ij|^2` unchanged.
+pub fn pair_distance_floor_sq<const D: usize>(area: f64) -> f64 {
+    let l = area.powf(1.0 / D as f64);
+    0.25 * l * l
 }
 
 impl<const D: usize> HourglassControl<D> {
@@ -93,13 +104,14 @@ impl<const D: usize> HourglassControl<D> {
         let mut kappa = Vec::with_capacity(nl.pairs());
         for i in 0..nl.len() {
             let tk = TensorKernel::new(&k, &g[i]);
+            let floor = pair_distance_floor_sq::<D>(neighbour_vol[i]);
             for &j in nl.of(i) {
                 let j = j as usize;
                 let d = domain.delta(&x[i], &x[j]);
                 xref.push(d);
                 let r2 = d.norm_squared();
                 kappa.push(if r2 > 0.0 {
-                    alpha * modulus[i] * vol[i] * neighbour_vol[j] * tk.w(&k, &d) / r2
+                    alpha * modulus[i] * vol[i] * neighbour_vol[j] * tk.w(&k, &d) / r2.max(floor)
                 } else {
                     0.0
                 });
@@ -192,6 +204,51 @@ impl<const D: usize> HourglassControl<D> {
             *fo += acc;
         });
         self.energy.iter().sum()
+    }
+
+    /// An upper bound of the largest eigenvalue `omega_max^2` of `M^-1 H`, where `H` is the
+    /// Hessian of `E_hg` (constant for a given reference: `e_ij` is linear in `x`) and `M` the
+    /// masses `m`: leapfrog integrates the control's stiffness stably for `dt <= 2 / omega_max`
+    /// (METHOD.md §10.5). Gershgorin's row bound on `M^-1 H`, with the coefficients of
+    /// `e_ij = sum_n c_ijn x_n` bounded by `|c_ijn| <= 1 (n = j) + (1 + |X_ij| G_i) (n = i)
+    /// + |V_n g0_in| |X_ij| (n in N(i))`, `G_i = sum_k |V_k g0_ik|`, so `sum_n |c_ijn| <= S_ij
+    /// = 2 (1 + |X_ij| G_i)`: the row of particle `n` is at most
+    /// `sum_{j in N(n)} w_nj (1 + |X_nj| G_n) + sum_{i : n in N(i)} (w_in + |V_n g0_in| Q_i)`
+    /// with `w_ij = kappa_ij S_ij` and `Q_i = sum_j w_ij |X_ij|`. One pass over the pairs and
+    /// one over their transpose, done once per reference.
+    pub fn frequency_squared_bound(&self, m: &[f64]) -> f64 {
+        let nl = &self.nl;
+        let n = nl.len();
+        let pair_norm = |p: usize| self.xref[p].norm();
+        let mut own = vec![0.0; n];
+        let mut q = vec![0.0; n];
+        let mut gsum = vec![0.0; n];
+        for i in 0..n {
+            let (a, b) = (nl.offsets[i], nl.offsets[i + 1]);
+            gsum[i] = self.gv0[a..b].iter().map(|g| g.norm()).sum::<f64>();
+        }
+        let w = |p: usize, i: usize| self.kappa[p] * 2.0 * (1.0 + pair_norm(p) * gsum[i]);
+        for i in 0..n {
+            let (mut o, mut qi) = (0.0, 0.0);
+            for p in nl.offsets[i]..nl.offsets[i + 1] {
+                let wp = w(p, i);
+                o += wp * (1.0 + pair_norm(p) * gsum[i]);
+                qi += wp * pair_norm(p);
+            }
+            own[i] = o;
+            q[i] = qi;
+        }
+        (0..n)
+            .map(|k| {
+                let mut row = own[k];
+                for t in nl.t_offsets[k]..nl.t_offsets[k + 1] {
+                    let p = nl.t_pair[t] as usize;
+                    let i = nl.t_owner[t] as usize;
+                    row += w(p, i) + self.gv0[p].norm() * q[i];
+                }
+                row / m[k]
+            })
+            .fold(0.0, f64::max)
     }
 
     /// The largest Green strain `|1/2 (F_i^T F_i - I)|` (Frobenius norm) of any particle at
@@ -326,6 +383,85 @@ mod tests {
         let e_rz = rz.add_forces(&odd(&xr, &set.x), &d, &mut f);
         let ratio = e_rz / (r0 * e_plane);
         assert!((ratio - 1.0).abs() < 0.01, "{ratio}");
+    }
+
+    /// The Gershgorin bound of `omega_max^2` is an upper bound of the largest eigenvalue of
+    /// `M^-1 H` (found by power iteration, `H d = -F(X + d)`), and not a loose one, on a
+    /// jittered lattice and on the same lattice squeezed ten times in one direction (a
+    /// reference renewed after large plastic flow, whose close pairs stiffen the control).
+    #[test]
+    fn frequency_bound_holds_and_is_not_loose() {
+        for squeeze in [1.0, 0.1] {
+            let set = box_set::<2>(12, 1.3, Distribution::Jittered(0.2), 5);
+            let n = set.x.len();
+            let x: Vec<Vect<2>> = set
+                .x
+                .iter()
+                .map(|p| Vect::<2>::new(p[0], squeeze * p[1]))
+                .collect();
+            let vol: Vec<f64> = set.vol.iter().map(|v| v * squeeze).collect();
+            let m: Vec<f64> = vol.iter().map(|v| 7.8e3 * v).collect();
+            let modulus = vec![80e9; n];
+            let d = Domain::open();
+            let mut hg = HourglassControl::new(&x, &vol, &set.g, &modulus, &d, 0.1);
+            let bound = hg.frequency_squared_bound(&m);
+            let mut rng = ChaCha8Rng::seed_from_u64(2);
+            let mut dv: Vec<Vect<2>> = (0..n)
+                .map(|_| Vect::<2>::from_fn(|_, _| rng.random_range(-1.0..1.0)))
+                .collect();
+            let mut lambda = 0.0;
+            for _ in 0..300 {
+                // y = M^-1 H d, with H d = -F(X + d); normalise in the mass norm.
+                let xd: Vec<Vect<2>> = x.iter().zip(&dv).map(|(a, b)| a + b).collect();
+                let mut f = vec![Vect::<2>::zeros(); n];
+                hg.add_forces(&xd, &d, &mut f);
+                let y: Vec<Vect<2>> = f.iter().zip(&m).map(|(f, m)| -f / *m).collect();
+                let num: f64 = y.iter().zip(&dv).zip(&m).map(|((a, b), m)| m * a.dot(b)).sum();
+                let den: f64 = dv.iter().zip(&m).map(|(a, m)| m * a.norm_squared()).sum();
+                lambda = num / den;
+                let norm = y
+                    .iter()
+                    .zip(&m)
+                    .map(|(a, m)| m * a.norm_squared())
+                    .sum::<f64>()
+                    .sqrt();
+                dv = y.iter().map(|a| a / norm).collect();
+            }
+            assert!(
+                lambda > 0.0 && lambda <= bound,
+                "squeeze {squeeze}: {lambda} > bound {bound}"
+            );
+            assert!(
+                bound < 20.0 * lambda,
+                "squeeze {squeeze}: bound {bound} vs {lambda}"
+            );
+            eprintln!(
+                "squeeze {squeeze}: lambda {lambda:.4e}, bound {bound:.4e}, ratio {:.2}",
+                bound / lambda
+            );
+        }
+    }
+
+    /// A reference with two particles squeezed to a hundredth of a spacing apart (what a
+    /// renewal after large plastic flow can meet, METHOD.md §10.4): with `1/|X_ij|^2` the pair
+    /// would be 10^4 times stiffer than a lattice pair and need a 100 times shorter step; the
+    /// floor of the distance keeps its frequency bound within a few times the lattice's.
+    #[test]
+    fn squeezed_reference_pair_is_not_stiffer_than_at_half_a_spacing() {
+        let set = box_set::<2>(10, 1.3, Distribution::Lattice, 0);
+        let n = set.x.len();
+        let m: Vec<f64> = set.vol.iter().map(|v| 8.9e3 * v).collect();
+        let modulus = vec![46e9; n];
+        let d = Domain::open();
+        let lattice =
+            HourglassControl::new(&set.x, &set.vol, &set.g, &modulus, &d, 0.1).frequency_squared_bound(&m);
+        let mut x = set.x.clone();
+        let (a, b) = (44, 45);
+        x[b] = x[a] + (x[b] - x[a]) * 0.01;
+        let squeezed =
+            HourglassControl::new(&x, &set.vol, &set.g, &modulus, &d, 0.1).frequency_squared_bound(&m);
+        assert!(squeezed < 4.0 * lattice, "{squeezed} vs lattice {lattice}");
+        assert!(squeezed > lattice, "{squeezed} vs lattice {lattice}");
     }
 
     #[test]
