@@ -6,7 +6,7 @@ use crate::linalg::{Mat, Vect};
 use crate::sfc;
 
 /// Particles in structure-of-arrays layout.
-#[derive(Clone, Debug, Default)]
+#[derive(Debug, Default)]
 pub struct Particles<const D: usize> {
     /// Position.
     pub x: Vec<Vect<D>>,
@@ -24,6 +24,34 @@ pub struct Particles<const D: usize> {
     pub material: Vec<u32>,
     /// Original index at creation, kept through reorderings (output is by this id).
     pub id: Vec<u32>,
+}
+
+// By hand: a derived `clone_from` would allocate a fresh copy (the solver refreshes its
+// last good state in place every few steps).
+impl<const D: usize> Clone for Particles<D> {
+    fn clone(&self) -> Self {
+        Self {
+            x: self.x.clone(),
+            v: self.v.clone(),
+            m: self.m.clone(),
+            rho: self.rho.clone(),
+            g: self.g.clone(),
+            body: self.body.clone(),
+            material: self.material.clone(),
+            id: self.id.clone(),
+        }
+    }
+
+    fn clone_from(&mut self, src: &Self) {
+        self.x.clone_from(&src.x);
+        self.v.clone_from(&src.v);
+        self.m.clone_from(&src.m);
+        self.rho.clone_from(&src.rho);
+        self.g.clone_from(&src.g);
+        self.body.clone_from(&src.body);
+        self.material.clone_from(&src.material);
+        self.id.clone_from(&src.id);
+    }
 }
 
 impl<const D: usize> Particles<D> {

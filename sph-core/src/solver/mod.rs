@@ -46,7 +46,7 @@ use packages::{Ctx, Plan, Rate};
 
 /// The evolving state: particles, specific internal energy, and the per-particle fields the
 /// packages register (deviatoric stress, plastic state, prescribed velocities, ...).
-#[derive(Clone, Debug, Default)]
+#[derive(Debug, Default)]
 pub struct State<const D: usize> {
     /// Positions, velocities, masses, densities, smoothing tensors, ids.
     pub particles: Particles<D>,
@@ -60,6 +60,30 @@ pub struct State<const D: usize> {
     pub step: u64,
     /// Work done on the system by prescribed particles and walls.
     pub boundary_work: f64,
+}
+
+// By hand, so that `clone_from` (the last good state, every `last_good_every` steps) reuses
+// the allocations instead of cloning afresh as a derived impl would.
+impl<const D: usize> Clone for State<D> {
+    fn clone(&self) -> Self {
+        Self {
+            particles: self.particles.clone(),
+            u: self.u.clone(),
+            fields: self.fields.clone(),
+            t: self.t,
+            step: self.step,
+            boundary_work: self.boundary_work,
+        }
+    }
+
+    fn clone_from(&mut self, src: &Self) {
+        self.particles.clone_from(&src.particles);
+        self.u.clone_from(&src.u);
+        self.fields.clone_from(&src.fields);
+        self.t = src.t;
+        self.step = src.step;
+        self.boundary_work = src.boundary_work;
+    }
 }
 
 impl<const D: usize> State<D> {
