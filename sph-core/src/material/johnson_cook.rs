@@ -21,17 +21,29 @@ pub(super) struct JohnsonCookFlow {
     t_melt: f64,
 }
 
+/// `base^e`, without the `pow` call where `base` is zero and `e > 0` (the answer is then
+/// `0`, exactly as `powf` gives it): virgin material (`eps_p = 0`, `T <= T_room`) is most of a
+/// body, and its yield test needs no `pow`.
+#[inline]
+fn pow_nonneg(base: f64, e: f64) -> f64 {
+    if base == 0.0 && e > 0.0 {
+        0.0
+    } else {
+        base.powf(e)
+    }
+}
+
 impl JohnsonCookFlow {
     #[inline]
     fn thermal_factor(&self, temperature: f64) -> f64 {
         let t_star = ((temperature - self.t_room) / (self.t_melt - self.t_room)).clamp(0.0, 1.0);
-        1.0 - t_star.powf(self.m)
+        1.0 - pow_nonneg(t_star, self.m)
     }
 
     /// Flow stress at plastic strain `eps_p`, plastic strain rate `rate`, temperature `t`.
     #[inline]
     pub(super) fn flow(&self, eps_p: f64, rate: f64, temperature: f64) -> f64 {
-        let hard = self.a + self.b * eps_p.max(0.0).powf(self.n);
+        let hard = self.a + self.b * pow_nonneg(eps_p.max(0.0), self.n);
         let ratio = rate / self.eps_dot0;
         let rate_factor = if ratio > 1.0 {
             1.0 + self.c * ratio.ln()
@@ -71,7 +83,8 @@ impl JohnsonCookFlow {
 
     /// Solves `j2_trial - 3 G d = Y(eps_p + d, d / dt, T)` for `d > 0` by a Newton iteration
     /// safeguarded by a bracket (bisection whenever Newton leaves the bracket or does not
-    /// halve the residual). Requires `j2_trial > Y(eps_p, 0, T)`. Returns `(d, Y_final)`.
+    /// halve the residual). Requires `j2_trial > y_static`, `y_static = Y(eps_p, 0, T)` (the
+    /// caller's yield test has it already). Returns `(d, Y_final)`.
     pub(super) fn solve_consistency(
         &self,
         j2_trial: f64,
@@ -79,9 +92,9 @@ impl JohnsonCookFlow {
         eps_p: f64,
         temperature: f64,
         dt: f64,
+        y_static: f64,
     ) -> (f64, f64) {
         let thermal = self.thermal_factor(temperature);
-        let y_static = self.flow(eps_p, 0.0, temperature);
         // f(d) = j2 - 3G d - Y(d) is strictly decreasing (Y is non-decreasing in d),
         // f(0) = j2 - y_static > 0 and f(d_perfect) = y_static - Y(d_perfect) <= 0.
         let mut lo = 0.0;

@@ -109,7 +109,7 @@ impl Strength {
                 (d, y + hardening_modulus * d)
             }
             Strength::JohnsonCook { .. } => match self.johnson_cook_flow() {
-                Some(jc) => jc.solve_consistency(j2, three_g, state.eps_p, state.temperature, dt),
+                Some(jc) => jc.solve_consistency(j2, three_g, state.eps_p, state.temperature, dt, y),
                 None => ((j2 - y) / three_g, y),
             },
             // Perfect plasticity (the only other model that reaches here).
