@@ -414,20 +414,9 @@ impl<const D: usize> VerletLists<D> {
             parts.push((lo, cnt, head));
             rest = tail;
         }
-        parts.into_par_iter().for_each(|(lo, cnt, dst)| {
-            let mut k = 0;
-            for (ii, c) in cnt.iter_mut().enumerate() {
-                let i = lo + ii;
-                let (xi, mi) = (&x[i], &metric[i]);
-                let start = k;
-                for &j in cand.of(i) {
-                    // Branch-free compaction: always write, advance only on a hit.
-                    dst[k] = j;
-                    k += in_support(&delta(xi, &x[j as usize]), mi) as usize;
-                }
-                *c = (k - start) as u32;
-            }
-        });
+        parts
+            .into_par_iter()
+            .for_each(|(lo, cnt, dst)| filter_chunk_dispatch(cand, x, metric, &delta, lo, cnt, dst));
     }
 
     /// A candidate search with the supports enlarged by `1 + skin`.
@@ -493,6 +482,87 @@ impl<const D: usize> VerletLists<D> {
             };
             2.0 * lam.sqrt() + smax0[i] * (dist[i] + dmax) < limit
         })
+    }
+}
+
+/// One chunk of `VerletLists::filter`, on the AVX2 code path where the CPU has it (the same
+/// IEEE operations in the same order, so the same lists).
+fn filter_chunk_dispatch<const D: usize, F: Fn(&Vect<D>, &Vect<D>) -> Vect<D>>(
+    cand: &NeighbourList,
+    x: &[Vect<D>],
+    metric: &[Mat<D>],
+    delta: &F,
+    lo: usize,
+    cnt: &mut [u32],
+    dst: &mut [u32],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { filter_chunk_avx2(cand, x, metric, delta, lo, cnt, dst) };
+            return;
+        }
+    }
+    filter_chunk(cand, x, metric, delta, lo, cnt, dst);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn filter_chunk_avx2<const D: usize, F: Fn(&Vect<D>, &Vect<D>) -> Vect<D>>(
+    cand: &NeighbourList,
+    x: &[Vect<D>],
+    metric: &[Mat<D>],
+    delta: &F,
+    lo: usize,
+    cnt: &mut [u32],
+    dst: &mut [u32],
+) {
+    filter_chunk(cand, x, metric, delta, lo, cnt, dst);
+}
+
+/// Candidates per block of the filter: separations gathered by axis, then `q^2` of the block
+/// in one loop over lanes (vectorised), then the branch-free compaction.
+const FILTER_LANES: usize = 4;
+
+#[inline(always)]
+fn filter_chunk<const D: usize, F: Fn(&Vect<D>, &Vect<D>) -> Vect<D>>(
+    cand: &NeighbourList,
+    x: &[Vect<D>],
+    metric: &[Mat<D>],
+    delta: &F,
+    lo: usize,
+    cnt: &mut [u32],
+    dst: &mut [u32],
+) {
+    let mut k = 0;
+    for (ii, c) in cnt.iter_mut().enumerate() {
+        let i = lo + ii;
+        let (xi, mi) = (&x[i], &metric[i]);
+        let start = k;
+        let cands = cand.of(i);
+        let mut blocks = cands.chunks_exact(FILTER_LANES);
+        for blk in &mut blocks {
+            let mut d = [[0.0; FILTER_LANES]; D];
+            for (l, &j) in blk.iter().enumerate() {
+                let r = delta(xi, &x[j as usize]);
+                for a in 0..D {
+                    d[a][l] = r[a];
+                }
+            }
+            let q: [f64; FILTER_LANES] =
+                std::array::from_fn(|l| q2_of(&std::array::from_fn(|a| d[a][l]), mi));
+            for (l, &j) in blk.iter().enumerate() {
+                // Branch-free compaction: always write, advance only on a hit.
+                dst[k] = j;
+                k += (q[l] < 4.0) as usize;
+            }
+        }
+        for &j in blocks.remainder() {
+            dst[k] = j;
+            k += in_support(&delta(xi, &x[j as usize]), mi) as usize;
+        }
+        *c = (k - start) as u32;
     }
 }
 
