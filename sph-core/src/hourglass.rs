@@ -133,6 +133,19 @@ impl<const D: usize> HourglassControl<D> {
     /// Compute the mismatches `e_ij` at positions `x` (reference order) and add the
     /// stabilisation forces to `force`. Returns the stored energy `E_hg`.
     pub fn add_forces(&mut self, x: &[Vect<D>], domain: &Domain<D>, force: &mut [Vect<D>]) -> f64 {
+        self.add_forces_given(x, domain, force, None)
+    }
+
+    /// [`HourglassControl::add_forces`] with the deformation gradients `F_i` at `x` already
+    /// computed by [`HourglassControl::deformation_gradients`] (saves their pass over the
+    /// pairs; the same bits either way).
+    pub fn add_forces_given(
+        &mut self,
+        x: &[Vect<D>],
+        domain: &Domain<D>,
+        force: &mut [Vect<D>],
+        grads: Option<&[Mat<D>]>,
+    ) -> f64 {
         let nl = &self.nl;
         let gv0 = &self.gv0;
         let xref = &self.xref;
@@ -156,11 +169,10 @@ impl<const D: usize> HourglassControl<D> {
                 .for_each(|(i, (((es, a), b), energy))| {
                     let off = nl.offsets[i];
                     let js = nl.of(i);
-                    let mut f = Mat::<D>::zeros();
-                    for (k, &j) in js.iter().enumerate() {
-                        let d = domain.delta(&x[i], &x[j as usize]);
-                        f.ger(1.0, &d, &gv0[off + k], 1.0);
-                    }
+                    let f = match grads {
+                        Some(g) => g[i],
+                        None => deformation_gradient(nl, gv0, x, domain, i),
+                    };
                     let mut ai = Vect::<D>::zeros();
                     let mut bi = Mat::<D>::zeros();
                     let mut en = 0.0;
@@ -198,20 +210,27 @@ impl<const D: usize> HourglassControl<D> {
     /// positions `x` (reference order), `F_i` the deformation gradient since the reference:
     /// zero for rigid motions, so only deformation renews the reference (METHOD.md §10.4).
     pub fn strain_max(&self, x: &[Vect<D>], domain: &Domain<D>) -> f64 {
-        let nl = &self.nl;
-        let gv0 = &self.gv0;
+        let (nl, gv0) = (&self.nl, &self.gv0);
         (0..nl.len())
             .into_par_iter()
-            .map(|i| {
-                let off = nl.offsets[i];
-                let mut f = Mat::<D>::zeros();
-                for (k, &j) in nl.of(i).iter().enumerate() {
-                    let d = domain.delta(&x[i], &x[j as usize]);
-                    f.ger(1.0, &d, &gv0[off + k], 1.0);
-                }
-                (0.5 * (f.transpose() * f - Mat::<D>::identity())).norm()
-            })
+            .map(|i| green_strain_norm(&deformation_gradient(nl, gv0, x, domain, i)))
             .reduce(|| 0.0, f64::max)
+    }
+
+    /// The deformation gradients `F_i` since the reference at positions `x` (reference
+    /// order) into `out`, for [`HourglassControl::add_forces_given`].
+    pub fn deformation_gradients(&self, x: &[Vect<D>], domain: &Domain<D>, out: &mut Vec<Mat<D>>) {
+        let (nl, gv0) = (&self.nl, &self.gv0);
+        out.resize(nl.len(), Mat::<D>::zeros());
+        out.par_iter_mut()
+            .enumerate()
+            .for_each(|(i, f)| *f = deformation_gradient(nl, gv0, x, domain, i));
+    }
+
+    /// [`HourglassControl::strain_max`] of gradients from
+    /// [`HourglassControl::deformation_gradients`].
+    pub fn strain_max_of(grads: &[Mat<D>]) -> f64 {
+        grads.par_iter().map(green_strain_norm).reduce(|| 0.0, f64::max)
     }
 
     /// Follow a re-sort of the particles (`new[k] = old[perm[k]]`, `inv[perm[k]] = k`): the
@@ -270,23 +289,76 @@ impl<const D: usize> HourglassControl<D> {
     /// Per-particle power `P_i(v) = sum_j kappa_ij e_ij . (v_j - v_i - Lref_i X_ij)` with the
     /// mismatches of the last `add_forces`; `sum_i P_i = -sum_n v_n . F_n`.
     pub fn power(&self, v: &[Vect<D>], out: &mut [f64]) {
-        let nl = &self.nl;
-        out.par_iter_mut().enumerate().for_each(|(i, o)| {
-            let off = nl.offsets[i];
-            let js = nl.of(i);
-            let mut l = Mat::<D>::zeros();
-            for (k, &j) in js.iter().enumerate() {
-                l.ger(1.0, &v[j as usize], &self.gv0[off + k], 1.0);
-            }
-            let mut s = 0.0;
-            for (k, &j) in js.iter().enumerate() {
-                let p = off + k;
-                let edot = v[j as usize] - v[i] - l * self.xref[p];
-                s += self.kappa[p] * self.e[p].dot(&edot);
-            }
-            *o = s;
-        });
+        out.par_iter_mut()
+            .enumerate()
+            .for_each(|(i, o)| *o = self.power_of(i, v, &self.reference_rate_of(i, v)));
     }
+
+    /// The reference velocity gradients `Lref_i = sum_j v_j (V_j g0_ij)^T` of
+    /// [`HourglassControl::power`] into `out`: they depend on `v` and the reference only, not
+    /// on the mismatches, so a caller may reuse them over a force update.
+    pub fn reference_rates(&self, v: &[Vect<D>], out: &mut Vec<Mat<D>>) {
+        out.resize(self.nl.len(), Mat::<D>::zeros());
+        out.par_iter_mut()
+            .enumerate()
+            .for_each(|(i, l)| *l = self.reference_rate_of(i, v));
+    }
+
+    /// [`HourglassControl::power`] with `lref` from [`HourglassControl::reference_rates`] of
+    /// the same `v` (the same bits as `power`).
+    pub fn power_given(&self, v: &[Vect<D>], lref: &[Mat<D>], out: &mut [f64]) {
+        out.par_iter_mut()
+            .enumerate()
+            .for_each(|(i, o)| *o = self.power_of(i, v, &lref[i]));
+    }
+
+    #[inline]
+    fn reference_rate_of(&self, i: usize, v: &[Vect<D>]) -> Mat<D> {
+        let nl = &self.nl;
+        let off = nl.offsets[i];
+        let mut l = Mat::<D>::zeros();
+        for (k, &j) in nl.of(i).iter().enumerate() {
+            l.ger(1.0, &v[j as usize], &self.gv0[off + k], 1.0);
+        }
+        l
+    }
+
+    #[inline]
+    fn power_of(&self, i: usize, v: &[Vect<D>], l: &Mat<D>) -> f64 {
+        let nl = &self.nl;
+        let off = nl.offsets[i];
+        let mut s = 0.0;
+        for (k, &j) in nl.of(i).iter().enumerate() {
+            let p = off + k;
+            let edot = v[j as usize] - v[i] - l * self.xref[p];
+            s += self.kappa[p] * self.e[p].dot(&edot);
+        }
+        s
+    }
+}
+
+/// `F_i = sum_j (x_j - x_i) (V_j g0_ij)^T` over the reference lists.
+#[inline]
+fn deformation_gradient<const D: usize>(
+    nl: &NeighbourList,
+    gv0: &[Vect<D>],
+    x: &[Vect<D>],
+    domain: &Domain<D>,
+    i: usize,
+) -> Mat<D> {
+    let off = nl.offsets[i];
+    let mut f = Mat::<D>::zeros();
+    for (k, &j) in nl.of(i).iter().enumerate() {
+        let d = domain.delta(&x[i], &x[j as usize]);
+        f.ger(1.0, &d, &gv0[off + k], 1.0);
+    }
+    f
+}
+
+/// Frobenius norm of the Green strain `1/2 (F^T F - I)`.
+#[inline]
+fn green_strain_norm<const D: usize>(f: &Mat<D>) -> f64 {
+    (0.5 * (f.transpose() * f - Mat::<D>::identity())).norm()
 }
 
 #[cfg(test)]

@@ -30,6 +30,41 @@ pub struct Hourglass<const D: usize> {
     pa: Vec<f64>,
     pb: Vec<f64>,
     energy: f64,
+    /// Work arrays that save passes over the reference pairs (same bits as without them).
+    cache: PowerCache<D>,
+}
+
+/// What the hourglass passes reuse within and across steps: the deformation gradients of the
+/// reset test (for the forces at the same positions), and the reference rate and power of the
+/// last half kick. A step books the power at `v^{n+1/2}` twice (after the first kick and,
+/// with the new mismatches, before the second) and at `v^{n+1}` twice (after the second kick,
+/// before the next step's first), so the rate is reused when `v` is bit-identical and the
+/// reference unchanged, and the power when the mismatches are unchanged too.
+#[derive(Default)]
+struct PowerCache<const D: usize> {
+    grads: Vec<crate::linalg::Mat<D>>,
+    /// `Lref(v)` and the velocities it is of (`valid`: since the reference was built).
+    lref: Vec<crate::linalg::Mat<D>>,
+    lref_v: Vec<Vect<D>>,
+    lref_valid: bool,
+    /// `pb` is the power at `lref_v` with the current mismatches.
+    pb_current: bool,
+}
+
+impl<const D: usize> PowerCache<D> {
+    fn invalidate(&mut self) {
+        self.lref_valid = false;
+        self.pb_current = false;
+    }
+
+    fn same_v(&self, v: &[Vect<D>]) -> bool {
+        self.lref_v.len() == v.len()
+            && self
+                .lref_v
+                .par_iter()
+                .zip(v)
+                .all(|(a, b)| a.iter().zip(b.iter()).all(|(x, y)| x.to_bits() == y.to_bits()))
+    }
 }
 
 impl<const D: usize> Hourglass<D> {
@@ -46,6 +81,7 @@ impl<const D: usize> Hourglass<D> {
             pa: Vec::new(),
             pb: Vec::new(),
             energy: 0.0,
+            cache: PowerCache::default(),
         }
     }
 }
@@ -102,6 +138,7 @@ impl<const D: usize> Package<D> for Hourglass<D> {
         self.control = Some(self.reference(p, domain));
         self.pa = vec![0.0; p.len()];
         self.pb = vec![0.0; p.len()];
+        self.cache.invalidate();
     }
 
     /// With a reset strain, the reference is renewed here, before the forces, when the strain
@@ -109,20 +146,48 @@ impl<const D: usize> Package<D> for Hourglass<D> {
     /// the stored energy stays in `u` as heat. The budget stays exact: the compatible update
     /// books the power of whatever force the kick applies.
     fn add_forces(&mut self, state: &State<D>, ctx: &Ctx<'_, D>, force: &mut [Vect<D>]) {
+        let x = &state.particles.x;
+        // The reset test's deformation gradients serve the forces too, unless it renews.
+        let mut grads = None;
         if let (Some(limit), Some(hg)) = (self.reset_strain, &self.control) {
-            if hg.strain_max(&state.particles.x, ctx.domain) > limit {
+            hg.deformation_gradients(x, ctx.domain, &mut self.cache.grads);
+            if HourglassControl::strain_max_of(&self.cache.grads) > limit {
                 self.control = Some(self.reference(&state.particles, ctx.domain));
                 self.resets += 1;
+                self.cache.lref_valid = false;
+            } else {
+                grads = Some(&self.cache.grads[..]);
             }
         }
         if let Some(hg) = &mut self.control {
-            self.energy = hg.add_forces(&state.particles.x, ctx.domain, force);
+            self.energy = hg.add_forces_given(x, ctx.domain, force, grads);
         }
+        self.cache.pb_current = false;
     }
 
     fn kick_power(&mut self, v: &[Vect<D>], after: bool) {
-        if let Some(hg) = &self.control {
-            hg.power(v, if after { &mut self.pb } else { &mut self.pa });
+        let Some(hg) = &self.control else { return };
+        let c = &mut self.cache;
+        let same = c.lref_valid && c.same_v(v);
+        if same && c.pb_current {
+            // The power of these velocities with these mismatches is in `pb` already.
+            if !after {
+                self.pa.copy_from_slice(&self.pb);
+            }
+            return;
+        }
+        if !same {
+            hg.reference_rates(v, &mut c.lref);
+            c.lref_v.clear();
+            c.lref_v.extend_from_slice(v);
+            c.lref_valid = true;
+            c.pb_current = false;
+        }
+        if after {
+            hg.power_given(v, &c.lref, &mut self.pb);
+            c.pb_current = true;
+        } else {
+            hg.power_given(v, &c.lref, &mut self.pa);
         }
     }
 
@@ -146,6 +211,7 @@ impl<const D: usize> Package<D> for Hourglass<D> {
         crate::sfc::apply_permutation(&mut self.modulus, perm);
         crate::sfc::apply_permutation(&mut self.pa, perm);
         crate::sfc::apply_permutation(&mut self.pb, perm);
+        self.cache.invalidate();
     }
 
     fn diagnostics(&self, _state: &State<D>, d: &mut Diagnostics) {
@@ -180,6 +246,7 @@ impl<const D: usize> Package<D> for Hourglass<D> {
         self.resets = resets;
         self.pa = vec![0.0; n];
         self.pb = vec![0.0; n];
+        self.cache.invalidate();
         Ok(())
     }
 }
