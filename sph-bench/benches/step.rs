@@ -17,7 +17,8 @@
 //!
 //! `cargo bench -p sph-bench --bench step` runs everything (a few minutes); `-- --test` is a
 //! smoke run (each benchmark one step); `-- 3d_n97336` selects one set; `-- stage_strength`
-//! the strength stage alone (elastic against elastic-plastic).
+//! the strength stage alone (elastic against elastic-plastic); `-- step_full` the
+//! Mie-Grueneisen + Johnson-Cook step without and with hourglass control.
 
 use std::time::{Duration, Instant};
 
@@ -318,6 +319,96 @@ fn strength_stage(c: &mut Criterion) {
     g.finish();
 }
 
+/// Steel with Mie-Grueneisen and Johnson-Cook (4340-like: `A = 792 MPa`, `B = 510 MPa`,
+/// `n = 0.26`, `C = 0.014`, `m = 1.03`): the full physics of the speed issue's scene.
+fn steel_mg_jc() -> Material {
+    Material {
+        name: "steel-mg-jc".to_string(),
+        rho0: 7830.0,
+        eos: material::Eos::MieGruneisen {
+            c0: 4569.0,
+            s: 1.49,
+            gamma0: 2.17,
+        },
+        strength: material::Strength::JohnsonCook {
+            shear_modulus: 81.8e9,
+            a: 792e6,
+            b: 510e6,
+            n: 0.26,
+            c: 0.014,
+            eps_dot0: 1.0,
+            m: 1.03,
+            t_room: 294.0,
+            t_melt: 1793.0,
+            heat_capacity: 477.0,
+            taylor_quinney: 0.9,
+        },
+    }
+}
+
+/// Whole-step benchmarks `step_full/3d_n97336_mgjc_tensor{,_hg}/1t`: the 3D block of the
+/// other cases in Mie-Grueneisen + Johnson-Cook steel, tensor smoothing, `fpm`, 1 thread,
+/// without and with hourglass control (alpha 0.1, reference renewed at Green strain 0.05),
+/// for the cost of the control per step.
+fn full_physics(c: &mut Criterion) {
+    let n = 97_336;
+    let p1 = pool(1);
+    let mat = steel_mg_jc();
+    let mut g = c.benchmark_group("step_full");
+    g.sampling_mode(SamplingMode::Flat)
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_millis(1500));
+    for (suffix, hourglass) in [("", None), ("_hg", Some(0.1))] {
+        let config = SolverConfig {
+            smoothing: SmoothingModel::Tensor,
+            hourglass,
+            hourglass_reset_strain: hourglass.map(|_| 0.05),
+            ..Default::default()
+        };
+        let p = impact_block::<3>(n, mat.rho0);
+        let np = p.len();
+        let mut case = Case {
+            name: format!("3d_n{np}_mgjc_tensor{suffix}"),
+            start: State::new(p, vec![None; np]),
+            materials: vec![mat.clone()],
+            config,
+        };
+        case.start = p1.install(|| {
+            let mut s = build(&case, case.start.clone());
+            for _ in 0..PRE_STEPS {
+                step_or_panic(&mut s, &case.name);
+            }
+            let (eps_max, frac) = plastic_summary(&s);
+            assert!(
+                eps_max > 0.0,
+                "{}: no plastic flow after {PRE_STEPS} steps",
+                case.name
+            );
+            eprintln!(
+                "{}: start state (step {PRE_STEPS}): eps_p max {eps_max:.3e}, yielded {:.1} %",
+                case.name,
+                100.0 * frac
+            );
+            s.state.clone()
+        });
+        g.throughput(Throughput::Elements(np as u64));
+        let mut run = p1.install(|| Run::new(&case));
+        g.bench_function(BenchmarkId::new(case.name.as_str(), "1t"), |b| {
+            b.iter_custom(|iters| p1.install(|| run.time(iters)))
+        });
+        if run.timed > 0 {
+            run.end_segment();
+            let d = run.solver.diagnostics();
+            eprintln!(
+                "{}/1t: {} timed steps, {} restarts; hourglass resets {}, max segment |dE|/E0 {:.1e}",
+                case.name, run.timed, run.restarts, d.hourglass_resets, run.energy_err
+            );
+        }
+    }
+    g.finish();
+}
+
 fn two_d(c: &mut Criterion) {
     dimension::<2>(c, 40_000);
 }
@@ -326,5 +417,5 @@ fn three_d(c: &mut Criterion) {
     dimension::<3>(c, 97_336);
 }
 
-criterion_group!(benches, two_d, three_d, strength_stage);
+criterion_group!(benches, two_d, three_d, strength_stage, full_physics);
 criterion_main!(benches);
