@@ -21,29 +21,17 @@ pub(super) struct JohnsonCookFlow {
     t_melt: f64,
 }
 
-/// `base^e`, without the `pow` call where `base` is zero and `e > 0` (the answer is then
-/// `0`, exactly as `powf` gives it): virgin material (`eps_p = 0`, `T <= T_room`) is most of a
-/// body, and its yield test needs no `pow`.
-#[inline]
-fn pow_nonneg(base: f64, e: f64) -> f64 {
-    if base == 0.0 && e > 0.0 {
-        0.0
-    } else {
-        base.powf(e)
-    }
-}
-
 impl JohnsonCookFlow {
     #[inline]
     fn thermal_factor(&self, temperature: f64) -> f64 {
         let t_star = ((temperature - self.t_room) / (self.t_melt - self.t_room)).clamp(0.0, 1.0);
-        1.0 - pow_nonneg(t_star, self.m)
+        1.0 - t_star.powf(self.m)
     }
 
     /// Flow stress at plastic strain `eps_p`, plastic strain rate `rate`, temperature `t`.
     #[inline]
     pub(super) fn flow(&self, eps_p: f64, rate: f64, temperature: f64) -> f64 {
-        let hard = self.a + self.b * pow_nonneg(eps_p.max(0.0), self.n);
+        let hard = self.a + self.b * eps_p.max(0.0).powf(self.n);
         let ratio = rate / self.eps_dot0;
         let rate_factor = if ratio > 1.0 {
             1.0 + self.c * ratio.ln()
