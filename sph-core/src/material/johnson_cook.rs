@@ -71,7 +71,8 @@ impl JohnsonCookFlow {
 
     /// Solves `j2_trial - 3 G d = Y(eps_p + d, d / dt, T)` for `d > 0` by a Newton iteration
     /// safeguarded by a bracket (bisection whenever Newton leaves the bracket or does not
-    /// halve the residual). Requires `j2_trial > Y(eps_p, 0, T)`. Returns `(d, Y_final)`.
+    /// halve the residual). Requires `j2_trial > y_static`, `y_static = Y(eps_p, 0, T)` (the
+    /// caller's yield test has it already). Returns `(d, Y_final)`.
     pub(super) fn solve_consistency(
         &self,
         j2_trial: f64,
@@ -79,9 +80,9 @@ impl JohnsonCookFlow {
         eps_p: f64,
         temperature: f64,
         dt: f64,
+        y_static: f64,
     ) -> (f64, f64) {
         let thermal = self.thermal_factor(temperature);
-        let y_static = self.flow(eps_p, 0.0, temperature);
         // f(d) = j2 - 3G d - Y(d) is strictly decreasing (Y is non-decreasing in d),
         // f(0) = j2 - y_static > 0 and f(d_perfect) = y_static - Y(d_perfect) <= 0.
         let mut lo = 0.0;
