@@ -15,7 +15,8 @@
 //! ```
 //!
 //! (`alpha` the coefficient, `M_i` the shear modulus, or the bulk modulus for a fluid, `W0` the
-//! uncorrected kernel at reference, `l_i` the particle spacing: [`pair_distance_floor_sq`]), and its force is the exact gradient
+//! uncorrected kernel at reference, `l_i` the particle spacing: [`pair_distance_floor_sq`]),
+//! and its force is the exact gradient
 //! `F_n = -dE_hg/dx_n = a_n - sum_{i : n in N0(i)} [kappa_in e_in - B_i (V_n g0_in)]` with
 //! `a_i = sum_j kappa_ij e_ij`, `B_i = sum_j kappa_ij e_ij X_ij^T`. It conserves linear and
 //! angular momentum (`E_hg` is invariant under translations and rotations) and vanishes on
