@@ -222,13 +222,17 @@ impl<const D: usize> HourglassControl<D> {
     /// An upper bound of the largest eigenvalue `omega_max^2` of `M^-1 H`, where `H` is the
     /// Hessian of `E_hg` (constant for a given reference: `e_ij` is linear in `x`) and `M` the
     /// masses `m`: leapfrog integrates the control's stiffness stably for `dt <= 2 / omega_max`
-    /// (METHOD.md §10.5). Gershgorin's row bound on `M^-1 H`, with the coefficients of
-    /// `e_ij = sum_n c_ijn x_n` bounded by `|c_ijn| <= 1 (n = j) + (1 + |X_ij| G_i) (n = i)
-    /// + |V_n g0_in| |X_ij| (n in N(i))`, `G_i = sum_k |V_k g0_ik|`, so `sum_n |c_ijn| <= S_ij
-    /// = 2 (1 + |X_ij| G_i)`: the row of particle `n` is at most
-    /// `sum_{j in N(n)} w_nj (1 + |X_nj| G_n) + sum_{i : n in N(i)} (w_in + |V_n g0_in| Q_i)`
-    /// with `w_ij = kappa_ij S_ij` and `Q_i = sum_j w_ij |X_ij|`. One pass over the pairs and
-    /// one over their transpose, done once per reference.
+    /// (METHOD.md §10.4). It is Gershgorin's row bound on `M^-1 H`. With `G_i = sum_k |V_k g0_ik|`
+    /// the coefficients of `e_ij = sum_n c_ijn x_n` are bounded as
+    ///
+    /// ```text
+    /// |c_ijn| <= 1 (n = j) + (1 + |X_ij| G_i) (n = i) + |V_n g0_in| |X_ij| (n in N(i)),
+    /// sum_n |c_ijn| <= S_ij = 2 (1 + |X_ij| G_i),
+    /// row_n <= sum_{j in N(n)} w_nj (1 + |X_nj| G_n) + sum_{i : n in N(i)} (w_in + |V_n g0_in| Q_i)
+    /// ```
+    ///
+    /// with `w_ij = kappa_ij S_ij` and `Q_i = sum_j w_ij |X_ij|`: one pass over the pairs and
+    /// one over their transpose.
     pub fn frequency_squared_bound(&self, m: &[f64]) -> f64 {
         let nl = &self.nl;
         let n = nl.len();
