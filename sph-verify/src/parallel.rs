@@ -45,3 +45,45 @@ pub fn run_parallel<J: Sync, O: Send>(
         .map(|o| o.expect("every job ran"))
         .collect()
 }
+
+/// CPU seconds used so far by the calling thread (user + system), or `None` where the clock
+/// is not available. A job run by [`run_parallel`] stays on one thread, so the difference
+/// of two readings around it is its own cost, whatever else the machine runs (the wall
+/// time of a job on a shared machine is not).
+pub fn thread_cpu_seconds() -> Option<f64> {
+    #[cfg(unix)]
+    {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid, writable timespec for the duration of the call, and
+        // CLOCK_THREAD_CPUTIME_ID is a clock id every supported unix defines.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        (rc == 0).then_some(ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64)
+    }
+    #[cfg(not(unix))]
+    {
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thread_cpu_time_grows_with_work_and_not_with_sleep() {
+        let Some(t0) = thread_cpu_seconds() else { return };
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        let t1 = thread_cpu_seconds().expect("clock available");
+        let mut x = 0.0f64;
+        for i in 0..20_000_000u64 {
+            x += (i as f64).sqrt();
+        }
+        std::hint::black_box(x);
+        let t2 = thread_cpu_seconds().expect("clock available");
+        assert!(t1 - t0 < 0.04, "sleeping used {} s of CPU", t1 - t0);
+        assert!(t2 - t1 > 0.005, "the loop used only {} s of CPU", t2 - t1);
+    }
+}

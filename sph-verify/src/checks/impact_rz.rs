@@ -260,7 +260,9 @@ pub fn run_job(job: &Job) -> Row {
     row
 }
 
-fn run_scene(scene: &Scene, job: &Job, row: &mut Row) {
+/// Run the scene of `job` (possibly changed from [`scene_of`]'s) into `row` (its wall time is
+/// the caller's).
+pub fn run_scene(scene: &Scene, job: &Job, row: &mut Row) {
     let (mut solver, init) = match build_solver::<2>(scene, solver_config(scene)) {
         Ok(x) => x,
         Err(e) => {

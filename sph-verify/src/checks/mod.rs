@@ -20,6 +20,7 @@ pub mod stability;
 pub mod taylor_anvil;
 pub mod taylor_rz;
 pub mod wave_speed;
+pub mod work_precision;
 
 /// All checks, in run order.
 pub fn registry() -> Vec<Box<dyn Check>> {
@@ -37,5 +38,6 @@ pub fn registry() -> Vec<Box<dyn Check>> {
         Box::new(taylor_rz::TaylorRz),
         Box::new(bending::Bending),
         Box::new(stability::Stability),
+        Box::new(work_precision::WorkPrecision),
     ]
 }

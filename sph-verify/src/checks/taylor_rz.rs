@@ -267,7 +267,9 @@ fn jobs(plan: &Plan) -> Vec<Job> {
     v
 }
 
-fn scene_of(job: &Job) -> Result<Scene, String> {
+/// The scene of a job: the case file with the job's dx, smoothing, stabilisation and output
+/// times (validated).
+pub fn scene_of(job: &Job) -> Result<Scene, String> {
     let (case, name) = match job.geom {
         Geom::Rz => (CASE_RZ, "taylor-anvil-rz.toml"),
         Geom::ThreeD => (CASE_3D, "taylor-anvil-3d.toml"),
@@ -308,7 +310,8 @@ fn measure<const D: usize>(solver: &Solver<D>, geometry: Geometry, dx: f64) -> (
     (m.length + dx, m.radius_outer + 0.5 * dx, m.face_radius_equivalent)
 }
 
-fn run_dim<const D: usize>(scene: &Scene, dx: f64, row: &mut Row) {
+/// Run a Taylor scene of spacing `dx` into `row` (its wall time is the caller's).
+pub fn run_dim<const D: usize>(scene: &Scene, dx: f64, row: &mut Row) {
     let (mut solver, _) = match build_solver::<D>(scene, solver_config(scene)) {
         Ok(x) => x,
         Err(e) => {
