@@ -133,6 +133,9 @@ pub struct CorrectedOperator<const D: usize> {
     pub wv: Vec<f64>,
     /// `V_j g_ij` per pair (gradient weights).
     pub gv: Vec<Vect<D>>,
+    /// `G_i = sum_j |V_j g_ij|` per particle, the norm of its gradient weights, summed in pair
+    /// order while they are in cache (the time step's operator length, METHOD.md §7.5).
+    pub gnorm: Vec<f64>,
     /// Reciprocal condition number of each particle's (scaled) correction matrix.
     pub rcond: Vec<f64>,
     /// What each particle's weights were built with.
@@ -194,6 +197,7 @@ impl<const D: usize> CorrectedOperator<D> {
         self.wv.resize(np, 0.0);
         self.gv.resize(np, Vect::<D>::zeros());
         self.rcond.resize(n, 0.0);
+        self.gnorm.resize(n, 0.0);
         self.applied.resize(n, Applied::Requested);
         let config = self.config;
         // Split the pair arrays at particle-chunk boundaries so chunks write disjoint slices.
@@ -205,6 +209,7 @@ impl<const D: usize> CorrectedOperator<D> {
             let mut wv_rest: &mut [f64] = &mut self.wv;
             let mut gv_rest: &mut [Vect<D>] = &mut self.gv;
             let mut rc_rest: &mut [f64] = &mut self.rcond;
+            let mut gn_rest: &mut [f64] = &mut self.gnorm;
             let mut ap_rest: &mut [Applied] = &mut self.applied;
             let mut lo = 0;
             while lo < n {
@@ -213,17 +218,27 @@ impl<const D: usize> CorrectedOperator<D> {
                 let (w, wr) = std::mem::take(&mut wv_rest).split_at_mut(len);
                 let (g, gr) = std::mem::take(&mut gv_rest).split_at_mut(len);
                 let (r, rr) = std::mem::take(&mut rc_rest).split_at_mut(hi - lo);
+                let (gn, gnr) = std::mem::take(&mut gn_rest).split_at_mut(hi - lo);
                 let (a, ar) = std::mem::take(&mut ap_rest).split_at_mut(hi - lo);
                 wv_rest = wr;
                 gv_rest = gr;
                 rc_rest = rr;
+                gn_rest = gnr;
                 ap_rest = ar;
-                work.push((lo, hi, w, g, r, a));
+                work.push((lo, hi, w, g, r, gn, a));
                 lo = hi;
             }
         }
-        work.into_par_iter().for_each(|(lo, hi, w, g, r, a)| {
-            let chunk = Chunk { lo, hi, w, g, r, a };
+        work.into_par_iter().for_each(|(lo, hi, w, g, r, gn, a)| {
+            let chunk = Chunk {
+                lo,
+                hi,
+                w,
+                g,
+                r,
+                gn,
+                a,
+            };
             let ctx = BuildContext {
                 offsets,
                 js,
@@ -416,6 +431,7 @@ struct Chunk<'a, const D: usize> {
     w: &'a mut [f64],
     g: &'a mut [Vect<D>],
     r: &'a mut [f64],
+    gn: &'a mut [f64],
     a: &'a mut [Applied],
 }
 
@@ -444,7 +460,15 @@ unsafe fn build_chunk_avx2<K: KernelShape, const D: usize>(
 
 #[inline(always)]
 fn build_chunk<K: KernelShape, const D: usize>(ctx: &BuildContext<'_, K, D>, chunk: Chunk<'_, D>) {
-    let Chunk { lo, hi, w, g, r, a } = chunk;
+    let Chunk {
+        lo,
+        hi,
+        w,
+        g,
+        r,
+        gn,
+        a,
+    } = chunk;
     let offsets = ctx.offsets;
     let base = offsets[lo];
     let mut blocks = Vec::new();
@@ -466,6 +490,7 @@ fn build_chunk<K: KernelShape, const D: usize>(ctx: &BuildContext<'_, K, D>, chu
         );
         r[i - lo] = rc;
         a[i - lo] = ap;
+        gn[i - lo] = g[s..e].iter().map(|v| v.norm()).sum();
     }
 }
 
@@ -984,5 +1009,21 @@ mod tests {
         let b = two.install(|| op_for(&set, Correction::Fpm));
         assert_eq!(a.wv, b.wv);
         assert_eq!(a.gv, b.gv);
+        assert_eq!(a.gnorm, b.gnorm);
+    }
+
+    #[test]
+    fn gradient_norm_is_the_pair_order_sum_of_the_weights_norms() {
+        let set = box_set::<3>(10, 1.3, Distribution::Anisotropic, 7);
+        for c in [Correction::Fpm, Correction::GradientOnly, Correction::None] {
+            let op = op_for(&set, c);
+            for i in 0..op.len() {
+                let g: f64 = op.gv[op.nl.offsets[i]..op.nl.offsets[i + 1]]
+                    .iter()
+                    .map(|w| w.norm())
+                    .sum();
+                assert_eq!(op.gnorm[i].to_bits(), g.to_bits(), "particle {i}, {c:?}");
+            }
+        }
     }
 }

@@ -91,17 +91,14 @@ pub fn operator_norm_limit(dim: usize) -> f64 {
 }
 
 /// The length `beta / G_i` of particle `i`'s corrected gradient, with
-/// `G_i = sum_j |V_j g_ij|` the norm of its weights (METHOD.md §7.5); infinite for a particle
-/// without neighbours.
+/// `G_i = sum_j |V_j g_ij|` the norm of its weights (`CorrectedOperator::gnorm`, formed by the
+/// build; METHOD.md §7.5); infinite for a particle without neighbours.
 pub fn operator_length<const D: usize>(
     op: &crate::operator::CorrectedOperator<D>,
     i: usize,
     beta: f64,
 ) -> f64 {
-    let g: f64 = op.gv[op.nl.offsets[i]..op.nl.offsets[i + 1]]
-        .iter()
-        .map(|w| w.norm())
-        .sum();
+    let g = op.gnorm[i];
     if g > 0.0 {
         beta / g
     } else {
