@@ -379,3 +379,66 @@ fn rz_particle_crossing_the_axis_is_a_named_error() {
         "{e}"
     );
 }
+
+/// Separable contact in RZ: an elastic cylinder (body 1) dropped onto an elastic plate (body
+/// 0) bounces off it; the penalty's per-radian stiffness (`k r`) keeps the budget exact, the
+/// plate takes the bar's momentum and the bodies never mix (METHOD.md §11, §16.3).
+#[test]
+fn rz_separable_contact_rebounds_and_keeps_the_budget() {
+    let mat = material::paper_steel_elastic();
+    let dx = 1e-3;
+    let mut p = cylinder(12, 4, dx, &mat, |_, _| mat.rho0, |_, _| Vect::<2>::zeros());
+    let bar = cylinder(4, 8, dx, &mat, |_, _| mat.rho0, |_, _| Vect::<2>::new(0.0, -50.0));
+    for i in 0..bar.len() {
+        // Above the plate with a gap of a fifth of dx.
+        let x = bar.x[i] + Vect::<2>::new(0.0, 4.2 * dx);
+        p.push(x, bar.v[i], bar.m[i], bar.rho[i], 1.3 * dx, 1, 0);
+    }
+    let cfg = SolverConfig {
+        contact: crate::solver::ContactMode::Separable,
+        ..rz_config(SmoothingModel::ConstantScalar)
+    };
+    let mut s = solver(p, mat, Domain::open(), cfg);
+    assert!(s.plan().has("penalties"));
+    let axial_momentum = |s: &Solver<2>, body: u32| -> f64 {
+        let p = &s.state.particles;
+        (0..p.len())
+            .filter(|&i| p.body[i] == body)
+            .map(|i| p.m[i] * p.v[i][1])
+            .sum()
+    };
+    let bar0 = axial_momentum(&s, 1);
+    let d0 = s.diagnostics();
+    let mut worst: f64 = 0.0;
+    for _ in 0..1500 {
+        s.step().unwrap();
+        let d = s.diagnostics();
+        worst = worst.max((d.total - d0.total).abs() / d0.kinetic);
+    }
+    let (bar1, plate1) = (axial_momentum(&s, 1), axial_momentum(&s, 0));
+    eprintln!(
+        "rz separable: bar momentum {bar0:.3e} -> {bar1:.3e}, plate {plate1:.3e}, energy error {worst:.2e}, t = {:.3e}",
+        s.state.t
+    );
+    assert!(worst < 1e-12, "energy error {worst:e}");
+    assert!(bar1 > 0.0, "no rebound: bar axial momentum {bar1}");
+    // Axial momentum is exchanged between the bodies only (no wall, no external force).
+    assert!(
+        ((bar1 + plate1) - bar0).abs() < 1e-9 * bar0.abs(),
+        "{bar0} -> {bar1} + {plate1}"
+    );
+    // No bar particle inside the plate.
+    let p = &s.state.particles;
+    let plate_top = (0..p.len())
+        .filter(|&i| p.body[i] == 0)
+        .map(|i| p.x[i][1])
+        .fold(f64::MIN, f64::max);
+    let bar_bottom = (0..p.len())
+        .filter(|&i| p.body[i] == 1)
+        .map(|i| p.x[i][1])
+        .fold(f64::MAX, f64::min);
+    assert!(
+        bar_bottom > plate_top - 0.5 * dx,
+        "bodies mixed: {bar_bottom} vs {plate_top}"
+    );
+}
