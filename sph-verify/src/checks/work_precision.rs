@@ -270,7 +270,7 @@ fn settings() -> Vec<Config> {
         Config::smoothing(Tensor),
     ];
     v.extend([2.0, 4.0, 8.0, 16.0].map(Config::limited));
-    for cfl in [0.6, 0.9] {
+    for cfl in [0.45, 0.6, 0.9] {
         v.push(Config {
             cfl,
             ..Config::BASELINE
@@ -451,46 +451,68 @@ pub fn run_job(job: &Job) -> Row {
     row
 }
 
-/// The reference of each quantity of a problem ([`Problem::quantities`] order) and how it was
-/// obtained; `None` if the baseline's ladder did not complete.
-pub fn reference(problem: Problem, runs: &[(Job, Row)]) -> Option<(Vec<f64>, &'static str)> {
+/// The reference of a problem's quantities.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reference {
+    /// One value per quantity ([`Problem::quantities`] order), m.
+    pub values: Vec<f64>,
+    /// How it was obtained.
+    pub how: &'static str,
+    /// The baseline's level that *is* the reference for some quantity (its finest, where the
+    /// Richardson estimate does not exist): that run is the yardstick, not a point of the
+    /// study (its error would be zero by construction), so it is left out of the curves.
+    pub reference_level: Option<usize>,
+}
+
+/// The reference of a problem; `None` if the baseline's ladder did not complete.
+pub fn reference(problem: Problem, runs: &[(Job, Row)]) -> Option<Reference> {
     match problem {
-        Problem::Taylor => Some((
-            vec![LENGTH_REF_MM * 1e-3, RADIUS_REF_MM * 1e-3],
-            "FE band centres",
-        )),
+        Problem::Taylor => Some(Reference {
+            values: vec![LENGTH_REF_MM * 1e-3, RADIUS_REF_MM * 1e-3],
+            how: "FE band centres",
+            reference_level: None,
+        }),
         Problem::Impact800 => {
-            let base: Vec<&Row> = ladder(problem, &Config::BASELINE, runs);
-            if base.is_empty() || base.iter().any(|r| r.error.is_some()) {
+            let base = ladder(problem, &Config::BASELINE, runs);
+            if base.is_empty() || base.iter().any(|(_, r)| r.error.is_some()) {
                 return None;
             }
-            let mut how = "baseline Richardson estimate";
-            let vals = (0..problem.quantities().len())
+            let finest = base[base.len() - 1].0;
+            let mut reference_level = None;
+            let values = (0..problem.quantities().len())
                 .map(|q| {
-                    let seq: Vec<f64> = base.iter().map(|r| r.values[q]).collect();
+                    let seq: Vec<f64> = base.iter().map(|(_, r)| r.values[q]).collect();
                     match Refinement::of(&seq, 2.0).and_then(|r| r.extrapolated) {
                         Some(e) => e,
                         None => {
-                            how = "baseline Richardson estimate where monotone, else its finest level";
+                            reference_level = Some(finest);
                             seq[seq.len() - 1]
                         }
                     }
                 })
                 .collect();
-            Some((vals, how))
+            Some(Reference {
+                values,
+                how: if reference_level.is_some() {
+                    "the baseline's Richardson estimate where its three finest levels are monotone with an order in [0.5, 4], else its finest level (then left out of the study's points)"
+                } else {
+                    "the baseline's Richardson estimate"
+                },
+                reference_level,
+            })
         }
     }
 }
 
-/// The runs of one setting of a problem, coarsest first.
-fn ladder<'a>(problem: Problem, config: &Config, runs: &'a [(Job, Row)]) -> Vec<&'a Row> {
+/// The runs of one setting of a problem with their resolution, coarsest first.
+fn ladder<'a>(problem: Problem, config: &Config, runs: &'a [(Job, Row)]) -> Vec<(usize, &'a Row)> {
     let mut v: Vec<(usize, &Row)> = runs
         .iter()
         .filter(|(j, _)| j.problem == problem && j.config == *config)
         .map(|(j, r)| (j.n, r))
         .collect();
     v.sort_by_key(|(n, _)| *n);
-    v.into_iter().map(|(_, r)| r).collect()
+    v
 }
 
 /// The error of a completed run: the largest relative error of its quantities.
@@ -528,14 +550,15 @@ pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
     front
 }
 
-/// The error of a ladder at cost `budget`: log-log interpolation between the two runs around
-/// it (runs sorted by cost); the finest affordable error where the whole ladder is cheaper
+/// The error of a ladder at cost `budget`: interpolation between the two runs around it
+/// (runs sorted by cost), linear in `log cost` and in `log error` (in the error itself where
+/// one of the two is zero); the error of the dearest run where the whole ladder is cheaper
 /// (a finer run would only help); `None` where even its cheapest run costs more.
 pub fn error_at(points: &[(f64, f64)], budget: f64) -> Option<f64> {
     let mut p: Vec<(f64, f64)> = points
         .iter()
         .copied()
-        .filter(|(c, e)| *c > 0.0 && *e > 0.0)
+        .filter(|(c, e)| *c > 0.0 && *e >= 0.0)
         .collect();
     p.sort_by(|a, b| a.0.total_cmp(&b.0));
     let first = p.first()?;
@@ -545,8 +568,16 @@ pub fn error_at(points: &[(f64, f64)], budget: f64) -> Option<f64> {
     for w in p.windows(2) {
         let ((c0, e0), (c1, e1)) = (w[0], w[1]);
         if budget <= c1 {
-            let t = (budget.ln() - c0.ln()) / (c1.ln() - c0.ln());
-            return Some((e0.ln() + t * (e1.ln() - e0.ln())).exp());
+            let t = if c1 > c0 {
+                (budget.ln() - c0.ln()) / (c1.ln() - c0.ln())
+            } else {
+                1.0
+            };
+            return Some(if e0 > 0.0 && e1 > 0.0 {
+                (e0.ln() + t * (e1.ln() - e0.ln())).exp()
+            } else {
+                e0 + t * (e1 - e0)
+            });
         }
     }
     p.last().map(|&(_, e)| e)

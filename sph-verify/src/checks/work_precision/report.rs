@@ -37,7 +37,7 @@ impl Curve {
 /// What the report knows of one problem.
 struct ProblemResult {
     problem: Problem,
-    reference: Option<(Vec<f64>, &'static str)>,
+    reference: Option<super::Reference>,
     curves: Vec<Curve>,
     /// The baseline's finest CPU time times [`BUDGET_FACTOR`].
     budget: Option<f64>,
@@ -60,10 +60,15 @@ fn problem_result(plan: &Plan, problem: Problem, runs: &[(Job, Row)]) -> Problem
                 .iter()
                 .filter(|(j, _)| j.problem == problem && j.config == *config && ns.contains(&j.n))
                 .collect();
+            let yardstick = |j: &Job| {
+                j.config == Config::BASELINE
+                    && reference.as_ref().and_then(|r| r.reference_level) == Some(j.n)
+            };
             let points = mine
                 .iter()
+                .filter(|(j, _)| !yardstick(j))
                 .filter_map(|(j, r)| {
-                    let e = run_error(r, &reference.as_ref()?.0)?;
+                    let e = run_error(r, &reference.as_ref()?.values)?;
                     Some((j.n, r.cpu, e))
                 })
                 .collect();
@@ -297,7 +302,11 @@ fn problem_md(rep: &mut CheckReport, r: &ProblemResult) {
     let p = r.problem;
     rep.md(format!("\n## {}\n", p.name()));
     match &r.reference {
-        Some((vals, how)) => {
+        Some(super::Reference {
+            values: vals,
+            how,
+            reference_level,
+        }) => {
             let (unit, scale) = p.unit();
             let list: Vec<String> = p
                 .quantities()
@@ -306,6 +315,12 @@ fn problem_md(rep: &mut CheckReport, r: &ProblemResult) {
                 .map(|(q, v)| format!("{q} {}", fmt_num(v / scale)))
                 .collect();
             rep.md(format!("Reference ({how}), {unit}: {}.\n", list.join(", ")));
+            if let Some(n) = reference_level {
+                rep.md(format!(
+                    "The baseline's run at {} = {n} is the reference, so it is not a point of the study.\n",
+                    p.resolution_label()
+                ));
+            }
         }
         None => {
             rep.md("Reference: none (the baseline's ladder did not complete); no errors measured.\n");
@@ -414,7 +429,9 @@ fn tensor_cost_md(rep: &mut CheckReport, runs: &[(Job, Row)], results: &[Problem
     let mut rows = Vec::new();
     for r in results {
         let p = r.problem;
-        let Some((refv, _)) = &r.reference else { continue };
+        let Some(refv) = r.reference.as_ref().map(|x| &x.values) else {
+            continue;
+        };
         let find = |c: &Config, n: usize| {
             runs.iter()
                 .find(|(j, row)| j.problem == p && j.config == *c && j.n == n && row.error.is_none())
@@ -487,7 +504,7 @@ fn runs_table(rep: &mut CheckReport, runs: &[(Job, Row)], results: &[ProblemResu
         let refv = results
             .iter()
             .find(|x| x.problem == j.problem)
-            .and_then(|x| x.reference.as_ref().map(|v| v.0.clone()));
+            .and_then(|x| x.reference.as_ref().map(|v| v.values.clone()));
         let err = refv.and_then(|v| run_error(r, &v));
         let ok = r.error.is_none();
         let scale = j.problem.unit().1;

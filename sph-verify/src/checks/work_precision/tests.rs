@@ -16,6 +16,10 @@ fn error_at_budget_interpolates_log_log_and_refuses_unaffordable_budgets() {
     assert_eq!(error_at(&pts, 0.5), None);
     // Beyond the finest run: its error (a finer run could only do better).
     assert_eq!(error_at(&pts, 1e4), Some(0.01));
+    // A zero error is interpolated linearly: half-way in log cost, half the error.
+    let z = [(1.0, 0.2), (100.0, 0.0)];
+    assert!((error_at(&z, 10.0).unwrap() - 0.1).abs() < 1e-12);
+    assert_eq!(error_at(&z, 100.0), Some(0.0));
 }
 
 #[test]
@@ -63,8 +67,11 @@ fn the_impact_reference_is_the_baselines_extrapolation_and_errors_are_the_worst_
         )
     };
     let runs = vec![mk(4, 0.08), mk(8, 0.04), mk(16, 0.02)];
-    let (refv, how) = reference(Problem::Impact800, &runs).expect("a reference");
-    assert!(how.starts_with("baseline Richardson"));
+    let r = reference(Problem::Impact800, &runs).expect("a reference");
+    let refv = r.values;
+    assert!(r.how.starts_with("the baseline's Richardson"));
+    // The third quantity's reference is the finest run, which leaves the study's points.
+    assert_eq!(r.reference_level, Some(16));
     assert!((refv[0] - 20.0).abs() < 1e-9 && (refv[1] - 100.0).abs() < 1e-9);
     // The constant third quantity has no order: its finest level is the reference.
     assert_eq!(refv[2], 200.0);
