@@ -33,6 +33,12 @@
 //!
 //! The stacking axis is always the last one (`y` in 2D, `z` in 3D). Points are produced with
 //! `x` varying fastest, then `y`, then `z`: a deterministic order.
+//!
+//! A scene may instead anchor every body's lattice at one global `origin`
+//! (`discretisation.lattice_origin`, [`fill_from`]): the same formulas with `lo` replaced by
+//! `origin` and the integer `i` (`j`) running over every integer, negative ones too, so that
+//! bodies on either side of a point share one lattice (square: `origin + (i + 1/2) dx`; the
+//! hexagonal rows or layers with odd `j` are the shifted ones).
 
 use serde::{Deserialize, Serialize};
 
@@ -394,22 +400,54 @@ impl Lattice {
         }
     }
 
-    /// Spacing of the lattice rows along each axis, and the number of rows needed to cover
-    /// `[lo, hi]` (as `f64`, to detect absurd counts before allocating).
-    fn rows(&self, dim: usize, dx: f64, lo: &[f64; 3], hi: &[f64; 3]) -> ([f64; 3], [f64; 3]) {
+    /// Spacing of the lattice rows along each axis, the global index of the first row and
+    /// the number of rows needed to cover `[lo, hi]` (as `f64`, to detect absurd counts
+    /// before allocating). Anchored at `lo` (first row 0) unless `origin` is given: then rows
+    /// sit at `origin + (k + 1/2) s` for integer `k`, the first one the last at or below `lo`.
+    fn rows(
+        &self,
+        dim: usize,
+        dx: f64,
+        origin: Option<&[f64; 3]>,
+        lo: &[f64; 3],
+        hi: &[f64; 3],
+    ) -> ([f64; 3], [i64; 3], [f64; 3]) {
         let mut s = [dx; 3];
         s[dim - 1] = self.layer_spacing(dim, dx);
+        let mut first = [0i64; 3];
         let mut n = [1.0; 3];
         for k in 0..dim {
-            n[k] = ((hi[k] - lo[k]) / s[k]).ceil().max(0.0) + 1.0;
+            match origin {
+                None => n[k] = ((hi[k] - lo[k]) / s[k]).ceil().max(0.0) + 1.0,
+                Some(o) => {
+                    let a = ((lo[k] - o[k]) / s[k]).floor();
+                    let b = ((hi[k] - o[k]) / s[k]).ceil();
+                    // Absurd spans stay absurd in `n` (the caller rejects them before use).
+                    first[k] = if a.abs() < 1e15 { a as i64 } else { 0 };
+                    n[k] = (b - a).max(0.0) + 1.0;
+                }
+            }
         }
-        (s, n)
+        (s, first, n)
     }
 
     /// Number of lattice points generated to cover the box `[lo, hi]` (an upper bound of the
     /// particles of a body with this bounding box).
     pub fn points_to_cover(&self, dim: usize, dx: f64, lo: &[f64; 3], hi: &[f64; 3]) -> f64 {
-        let (_, n) = self.rows(dim, dx, lo, hi);
+        self.points_to_cover_from(dim, dx, None, lo, hi)
+    }
+
+    /// [`Lattice::points_to_cover`] for a lattice anchored at `origin` (`None`: at `lo`), see
+    /// [`Lattice::points_from`].
+    pub fn points_to_cover_from(
+        &self,
+        dim: usize,
+        dx: f64,
+        origin: Option<&[f64; 3]>,
+        lo: &[f64; 3],
+        hi: &[f64; 3],
+    ) -> f64 {
+        let (_, _, n) = self.rows(dim, dx, origin, lo, hi);
         n[..dim].iter().product()
     }
 
@@ -422,24 +460,43 @@ impl Lattice {
         dx: f64,
         lo: &[f64; 3],
         hi: &[f64; 3],
+        keep: impl FnMut(&[f64; 3]) -> bool,
+    ) -> Vec<[f64; 3]> {
+        self.points_from(dim, dx, None, lo, hi, keep)
+    }
+
+    /// [`Lattice::points`] with the lattice anchored at `origin` instead of `lo` (`None`: at
+    /// `lo`): along each axis the rows sit at `origin + (k + 1/2) s` for integer `k` (`s` the
+    /// row spacing), and on a hexagonal lattice the rows (layers) with odd `k` along the
+    /// stacking axis are the shifted ones. Lattices of bodies anchored at one origin are one
+    /// lattice, however the bodies lie. The caller guards the count with
+    /// [`Lattice::points_to_cover_from`].
+    pub fn points_from(
+        &self,
+        dim: usize,
+        dx: f64,
+        origin: Option<&[f64; 3]>,
+        lo: &[f64; 3],
+        hi: &[f64; 3],
         mut keep: impl FnMut(&[f64; 3]) -> bool,
     ) -> Vec<[f64; 3]> {
-        let (s, n) = self.rows(dim, dx, lo, hi);
+        let (s, first, n) = self.rows(dim, dx, origin, lo, hi);
+        let o = origin.unwrap_or(lo);
         let n = n.map(|c| c as usize);
         let stack = dim - 1;
         let mut out = Vec::new();
-        let mut idx = [0usize; 3];
+        let mut idx = [0i64; 3];
         for i2 in 0..n[2] {
-            idx[2] = i2;
+            idx[2] = first[2] + i2 as i64;
             for i1 in 0..n[1] {
-                idx[1] = i1;
+                idx[1] = first[1] + i1 as i64;
                 for i0 in 0..n[0] {
-                    idx[0] = i0;
-                    let shifted = *self == Lattice::Hexagonal && idx[stack] % 2 == 1;
+                    idx[0] = first[0] + i0 as i64;
+                    let shifted = *self == Lattice::Hexagonal && idx[stack].rem_euclid(2) == 1;
                     let mut p = [0.0; 3];
                     for k in 0..dim {
                         let shift = if shifted && k != stack { 0.5 } else { 0.0 };
-                        p[k] = lo[k] + (idx[k] as f64 + 0.5 + shift) * s[k];
+                        p[k] = o[k] + (idx[k] as f64 + 0.5 + shift) * s[k];
                     }
                     if keep(&p) {
                         out.push(p);
@@ -462,25 +519,50 @@ impl Lattice {
 /// (a cell lies wholly inside or outside the region unless its point is within `d` of the
 /// boundary), e.g. `4 pi R d` for a disk of radius `R`.
 pub fn fill(lattice: Lattice, dim: usize, dx: f64, shapes: &[Shape]) -> Result<Vec<[f64; 3]>, String> {
+    fill_from(lattice, dim, dx, None, shapes)
+}
+
+/// [`fill`] with the lattice anchored at `origin` (`None`: at the union's bounding box; see
+/// [`Lattice::points_from`]): the `scene` key `discretisation.lattice_origin`.
+pub fn fill_from(
+    lattice: Lattice,
+    dim: usize,
+    dx: f64,
+    origin: Option<&[f64; 3]>,
+    shapes: &[Shape],
+) -> Result<Vec<[f64; 3]>, String> {
     let Some((lo, hi)) = union_bounding_box(shapes, dim) else {
         return Ok(Vec::new());
     };
-    let count = lattice.points_to_cover(dim, dx, &lo, &hi);
+    guard_count(lattice.points_to_cover_from(dim, dx, origin, &lo, &hi), dx)?;
+    let tol = BOUNDARY_TOLERANCE * dx;
+    Ok(lattice.points_from(dim, dx, origin, &lo, &hi, |p| {
+        shapes.iter().any(|s| s.contains(p, tol))
+    }))
+}
+
+/// Rejects a bounding box that needs more than [`MAX_LATTICE_POINTS`] lattice points.
+fn guard_count(count: f64, dx: f64) -> Result<(), String> {
     if count.is_nan() || count > MAX_LATTICE_POINTS {
         return Err(format!(
             "the bounding box would need {count:.3e} lattice points of spacing dx = {dx:e} \
              (limit {MAX_LATTICE_POINTS:e}): dx is far too small for the geometry"
         ));
     }
-    let tol = BOUNDARY_TOLERANCE * dx;
-    Ok(lattice.points(dim, dx, &lo, &hi, |p| shapes.iter().any(|s| s.contains(p, tol))))
+    Ok(())
 }
 
 /// [`fill`] in the meridional half-plane of an axisymmetric scene (`dim = 2`, axis 0 is
 /// `r`): the bounding box is clipped at `r = 0`, so a body reaching the axis is anchored on it
 /// (square lattice: the first column at `r = dx/2`), and only points at `r > 0` are kept. A
-/// disk centred on the axis becomes a sphere, a box from `r = 0` a solid cylinder.
-pub fn fill_half_plane(lattice: Lattice, dx: f64, shapes: &[Shape]) -> Result<Vec<[f64; 3]>, String> {
+/// disk centred on the axis becomes a sphere, a box from `r = 0` a solid cylinder. With
+/// `origin` the lattice is anchored there instead ([`fill_from`]).
+pub fn fill_half_plane(
+    lattice: Lattice,
+    dx: f64,
+    origin: Option<&[f64; 3]>,
+    shapes: &[Shape],
+) -> Result<Vec<[f64; 3]>, String> {
     let Some((mut lo, hi)) = union_bounding_box(shapes, 2) else {
         return Ok(Vec::new());
     };
@@ -488,15 +570,9 @@ pub fn fill_half_plane(lattice: Lattice, dx: f64, shapes: &[Shape]) -> Result<Ve
         return Ok(Vec::new());
     }
     lo[0] = lo[0].max(0.0);
-    let count = lattice.points_to_cover(2, dx, &lo, &hi);
-    if count.is_nan() || count > MAX_LATTICE_POINTS {
-        return Err(format!(
-            "the bounding box would need {count:.3e} lattice points of spacing dx = {dx:e} \
-             (limit {MAX_LATTICE_POINTS:e}): dx is far too small for the geometry"
-        ));
-    }
+    guard_count(lattice.points_to_cover_from(2, dx, origin, &lo, &hi), dx)?;
     let tol = BOUNDARY_TOLERANCE * dx;
-    Ok(lattice.points(2, dx, &lo, &hi, |p| {
+    Ok(lattice.points_from(2, dx, origin, &lo, &hi, |p| {
         p[0] > tol && shapes.iter().any(|s| s.contains(p, tol))
     }))
 }
@@ -558,6 +634,56 @@ mod tests {
                 assert!((pmax - (hi[k] - 0.5 * dx)).abs() < 1e-9 * dx);
             }
         }
+    }
+
+    /// A global origin reproduces `origin + (k + 1/2) dx` exactly on both sides of it (a box
+    /// below the origin gets `-((i + 1/2) dx)`, the mirror image of one above), equals the
+    /// default anchoring for a box whose lower corner is the origin, and keeps the hexagonal
+    /// parity global: two boxes stacked at the origin form one lattice.
+    #[test]
+    fn global_origin_anchors_every_body_on_one_lattice() {
+        let dx = 0.1;
+        let above = Shape::Box {
+            min: vec![0.0, 0.0],
+            max: vec![6.0 * dx, 4.0 * dx],
+        };
+        let below = Shape::Box {
+            min: vec![-3.0 * dx, -5.0 * dx],
+            max: vec![3.0 * dx, 0.0],
+        };
+        let o = [0.0; 3];
+        let a = fill_from(Lattice::Square, 2, dx, Some(&o), std::slice::from_ref(&above)).unwrap();
+        assert_eq!(
+            a,
+            fill(Lattice::Square, 2, dx, std::slice::from_ref(&above)).unwrap()
+        );
+        let b = fill_from(Lattice::Square, 2, dx, Some(&o), std::slice::from_ref(&below)).unwrap();
+        assert_eq!(b.len(), 6 * 5);
+        for p in &b {
+            let i = (-p[1] / dx - 0.5).round();
+            assert_eq!(p[1].to_bits(), (-((i + 0.5) * dx)).to_bits(), "{p:?}");
+            let k = (p[0] / dx - 0.5).round();
+            assert_eq!(p[0].to_bits(), (0.0 + (k + 0.5) * dx).to_bits(), "{p:?}");
+        }
+        // Hexagonal: the union of the two fills is the fill of their union.
+        let whole = Shape::Box {
+            min: vec![-3.0 * dx, -5.0 * dx],
+            max: vec![3.0 * dx, 4.0 * dx],
+        };
+        let top = Shape::Box {
+            min: vec![-3.0 * dx, 0.0],
+            max: vec![3.0 * dx, 4.0 * dx],
+        };
+        let hex =
+            |s: &Shape| fill_from(Lattice::Hexagonal, 2, dx, Some(&o), std::slice::from_ref(s)).unwrap();
+        let mut parts = hex(&below);
+        parts.extend(hex(&top));
+        let mut all = hex(&whole);
+        let key = |p: &[f64; 3]| (p[1].to_bits(), p[0].to_bits());
+        parts.sort_by_key(key);
+        all.sort_by_key(key);
+        assert_eq!(parts, all);
+        assert!((min_distance(&all) - dx).abs() < 1e-12);
     }
 
     #[test]

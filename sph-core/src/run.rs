@@ -43,7 +43,20 @@ pub fn build_solver<const D: usize>(
     scene: &Scene,
     config: SolverConfig,
 ) -> Result<(Solver<D>, InitialState<D>), RunError> {
-    let init = scene.build::<D>()?;
+    build_solver_with(scene, config, |_| {})
+}
+
+/// [`build_solver`] with `edit` applied to the scene's initial state before the solver is
+/// made: for an initial field no scene key expresses (a check's analytic velocity field),
+/// while the particles, their masses, smoothing and ids still come from the scene. Returns
+/// the edited state.
+pub fn build_solver_with<const D: usize>(
+    scene: &Scene,
+    config: SolverConfig,
+    edit: impl FnOnce(&mut InitialState<D>),
+) -> Result<(Solver<D>, InitialState<D>), RunError> {
+    let mut init = scene.build::<D>()?;
+    edit(&mut init);
     let state = State::new(init.particles.clone(), init.prescribed.clone());
     let walls: Vec<Wall<D>> = scene
         .walls

@@ -116,6 +116,7 @@ impl Scene {
                 self.geometry,
                 self.discretisation.dx,
                 self.discretisation.lattice,
+                &self.discretisation.lattice_origin,
                 &self.domain,
                 &self.bodies,
                 &self.groups,
@@ -138,6 +139,11 @@ impl Scene {
         let dx = self.discretisation.dx;
         let lattice = self.discretisation.lattice;
         let tol = BOUNDARY_TOLERANCE * dx;
+        let origin = self.discretisation.lattice_origin.as_ref().map(|o| {
+            let mut p = [0.0; 3];
+            p[..dim].copy_from_slice(o);
+            p
+        });
         // Memory and output volume from the estimated count, before any particle exists.
         self.check_limits()?;
 
@@ -147,9 +153,9 @@ impl Scene {
         for (i, b) in self.bodies.iter().enumerate() {
             first.push(x.len());
             let pts = if self.geometry == Geometry::Axisymmetric {
-                geometry::fill_half_plane(lattice, dx, &b.shapes)
+                geometry::fill_half_plane(lattice, dx, origin.as_ref(), &b.shapes)
             } else {
-                geometry::fill(lattice, dim, dx, &b.shapes)
+                geometry::fill_from(lattice, dim, dx, origin.as_ref(), &b.shapes)
             };
             let pts =
                 pts.map_err(|r| self.err(format!("bodies[{i}].shapes"), format!("body `{}`: {r}", b.name)))?;

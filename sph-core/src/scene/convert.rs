@@ -113,6 +113,7 @@ impl Ctx<'_> {
         let discretisation = Discretisation {
             dx: d.dx,
             lattice: d.lattice,
+            lattice_origin: d.lattice_origin,
             h_over_dx: d.h_over_dx,
             smoothing: d.smoothing,
             limiter: d.limiter,

@@ -63,6 +63,7 @@ pub(super) struct RawPeriodic {
 pub(super) struct RawDiscretisation {
     pub(super) dx: f64,
     pub(super) lattice: Lattice,
+    pub(super) lattice_origin: Option<Vec<f64>>,
     pub(super) h_over_dx: f64,
     pub(super) smoothing: SmoothingKind,
     pub(super) limiter: Option<AnisotropyLimiter>,

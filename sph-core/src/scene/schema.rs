@@ -60,6 +60,12 @@ pub struct Discretisation {
     pub dx: f64,
     /// `lattice`: `"square"` or `"hexagonal"` (2D hexagonal, 3D fcc).
     pub lattice: Lattice,
+    /// `lattice_origin` (optional): a point (`dimension` finite components) at which every
+    /// body's lattice is anchored, the points at `origin + (k + 1/2) dx` for integer `k`
+    /// (hexagonal: see [`crate::geometry`]), so that bodies meeting at a plane through it
+    /// share one lattice. Default (`None`): each body's lattice is anchored at the lower
+    /// corner of its bounding box.
+    pub lattice_origin: Option<Vec<f64>>,
     /// `h_over_dx`: initial smoothing length over `dx`.
     pub h_over_dx: f64,
     /// `smoothing`.

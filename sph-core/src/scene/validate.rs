@@ -131,6 +131,9 @@ impl Scene {
                 ),
             ));
         }
+        if let Some(o) = &d.lattice_origin {
+            vector(o, dim).map_err(|r| e("discretisation.lattice_origin", r))?;
+        }
         match (d.smoothing, &d.limiter) {
             (SmoothingKind::TensorLimited, None) => return Err(e(
                 "discretisation.limiter",
@@ -642,6 +645,18 @@ mod tests {
                 "smoothing = \"tensor-limited\"\nlimiter = {}",
                 "discretisation.limiter",
                 "no limit",
+            ),
+            (
+                "correction = \"fpm\"",
+                "correction = \"fpm\"\nlattice_origin = [0.0]",
+                "discretisation.lattice_origin",
+                "has 1 components, but the scene has dimension 2",
+            ),
+            (
+                "correction = \"fpm\"",
+                "correction = \"fpm\"\nlattice_origin = [0.0, nan]",
+                "discretisation.lattice_origin",
+                "component 1 is not finite",
             ),
             (
                 "correction = \"fpm\"",
