@@ -2,6 +2,7 @@
 //! [`check::Check`] registered in [`checks::registry`]), atomic reports with CSV tables, SVG
 //! plots and `metrics.json`, and the `sph-verify` CLI (`list`, `run`, `scene`).
 
+pub mod box_scene;
 pub mod check;
 pub mod checks;
 pub mod exact;

@@ -394,7 +394,7 @@ mod tests {
     use sph_core::Mat;
 
     use super::identity::random_orthogonal;
-    use super::runs::{impact_blocks, order};
+    use super::runs::{order, scene_of};
 
     #[test]
     fn random_orthogonal_is_orthogonal() {
@@ -403,10 +403,34 @@ mod tests {
         assert!((q.transpose() * q - Mat::<3>::identity()).norm() < 1e-14);
     }
 
+    /// The impact scene: a 6 x 3 target below y = 0 and a 2 x 2 projectile on it, one
+    /// lattice: the target's top row at `-dx/2` exactly, the nearest pair across the
+    /// interface one spacing apart.
     #[test]
     fn impact_blocks_continue_the_lattice() {
-        let p = impact_blocks::<2>(&[6, 3, 0], &[2, 2, 0], 100.0, 7870.0);
+        let spec = RunSpec {
+            case: Case::Impact { speed: 100.0 },
+            material: MatChoice::PaperSteel,
+            dim: 2,
+            variant: Correction::Fpm,
+            smoothing: SmoothingModel::Tensor,
+            viscosity: false,
+            update: EnergyUpdate::Compatible,
+            target: [6, 3, 0],
+            projectile: [2, 2, 0],
+            steps: 1,
+            fixed_dt: None,
+            cfl: DEFAULT_CFL,
+            hourglass: None,
+        };
+        let p = scene_of(&spec).unwrap().build::<2>().unwrap().particles;
         assert_eq!(p.len(), 18 + 4);
+        let top =
+            p.x.iter()
+                .map(|x| x[1])
+                .filter(|&y| y < 0.0)
+                .fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(top.to_bits(), (-(0.5 * DX)).to_bits());
         // Nearest pair across the interface is one spacing apart.
         let mut dmin = f64::INFINITY;
         for i in 0..p.len() {

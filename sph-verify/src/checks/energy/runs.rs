@@ -4,125 +4,115 @@
 use std::time::Instant;
 
 use sph_core::diagnostics::{cross3, pad3, EnergyNorm};
-use sph_core::operator::OperatorConfig;
-use sph_core::solver::{EnergyUpdate, IsolatedParticles, Solver, SolverConfig, State};
-use sph_core::{Domain, Mat, Particles, Vect};
+use sph_core::run::{build_solver_with, solver_config};
+use sph_core::scene::Scene;
+use sph_core::solver::{EnergyUpdate, IsolatedParticles, Solver};
+use sph_core::{Mat, Vect};
 
 use super::{norm3, sub3, Case, RunResult, RunSpec, DX, ETA, UNSTABLE_EXCESS, VISCOSITY};
+use crate::box_scene::{smoothing_kind, BoxBody, BoxScene};
 
-/// A free block of `n^D` particles with a smooth initial velocity field: a sine shear, a
-/// uniform expansion and a rigid rotation, `v_k = 20 sin(pi xi_(k+1)) + 30 (xi_k - 1/2)` m/s
-/// plus `omega x (x - x_c)` with `|omega| L/2 = 15 m/s`, `xi = x / L`.
-fn vibration_block<const D: usize>(n: usize, rho0: f64) -> Particles<D> {
-    let mut p = Particles::<D>::new();
-    let l = n as f64 * DX;
+/// The velocity of the vibration at `x` in a block of side `l`: a sine shear, a uniform
+/// expansion and a rigid rotation, `v_k = 20 sin(pi xi_(k+1)) + 30 (xi_k - 1/2)` m/s plus
+/// `omega x (x - x_c)` with `|omega| L/2 = 15 m/s`, `xi = x / L`.
+fn vibration_velocity<const D: usize>(x: &Vect<D>, l: f64) -> Vect<D> {
     let omega = [0.3, -0.5, 1.0];
     let onorm = norm3(omega);
     let w = 15.0 / (0.5 * l) / onorm;
-    for flat in 0..n.pow(D as u32) {
-        let mut x = Vect::<D>::zeros();
-        let mut r = flat;
-        for k in 0..D {
-            x[k] = ((r % n) as f64 + 0.5) * DX;
-            r /= n;
-        }
-        let mut v = Vect::<D>::zeros();
-        for k in 0..D {
-            v[k] = 20.0 * (std::f64::consts::PI * x[(k + 1) % D] / l).sin() + 30.0 * (x[k] / l - 0.5);
-        }
-        let rc = pad3(&x.map(|c| c - 0.5 * l));
-        let om = if D == 2 {
-            [0.0, 0.0, w * onorm]
-        } else {
-            [w * omega[0], w * omega[1], w * omega[2]]
-        };
-        let rot = cross3(om, rc);
-        for k in 0..D {
-            v[k] += rot[k];
-        }
-        p.push(x, v, rho0 * DX.powi(D as i32), rho0, ETA * DX, 0, 0);
+    let mut v = Vect::<D>::zeros();
+    for k in 0..D {
+        v[k] = 20.0 * (std::f64::consts::PI * x[(k + 1) % D] / l).sin() + 30.0 * (x[k] / l - 0.5);
     }
-    p
+    let rc = pad3(&x.map(|c| c - 0.5 * l));
+    let om = if D == 2 {
+        [0.0, 0.0, w * onorm]
+    } else {
+        [w * omega[0], w * omega[1], w * omega[2]]
+    };
+    let rot = cross3(om, rc);
+    for k in 0..D {
+        v[k] += rot[k];
+    }
+    v
 }
 
-/// A target block (`target` particles per axis, below `x_(D-1) = 0`) and a projectile block
-/// on top of it (continuing the lattice, shifted off-centre by 2 spacings along `x_0`) moving
-/// at `-speed` along `x_(D-1)`.
-pub(super) fn impact_blocks<const D: usize>(
-    target: &[usize; 3],
-    projectile: &[usize; 3],
-    speed: f64,
-    rho0: f64,
-) -> Particles<D> {
-    let mut p = Particles::<D>::new();
-    let m = rho0 * DX.powi(D as i32);
-    let up = D - 1;
-    for (body, dims) in [(0u32, target), (1u32, projectile)] {
-        let count: usize = dims[..D].iter().product();
-        for flat in 0..count {
-            let mut x = Vect::<D>::zeros();
-            let mut r = flat;
-            for k in 0..D {
-                let i = r % dims[k];
-                r /= dims[k];
-                x[k] = if k == up {
-                    if body == 0 {
-                        -((i as f64) + 0.5) * DX
-                    } else {
-                        ((i as f64) + 0.5) * DX
-                    }
+/// The scene of a run, `D = spec.dim`: one square lattice of spacing `DX` anchored at the
+/// origin (so that the target below `x_(D-1) = 0` and the projectile above it are one
+/// lattice). The vibration is a free block `[0, n DX]^D` (its velocity field is set by
+/// [`build_solver`]); the impact a target block of `target` spacings per axis below
+/// `x_(D-1) = 0` and a projectile block on top of it (shifted off-centre by 2 spacings along
+/// `x_0`) moving at `-speed` along `x_(D-1)`.
+pub(super) fn scene_of(spec: &RunSpec) -> Result<Scene, String> {
+    let dim = spec.dim;
+    let up = dim - 1;
+    let zero = vec![0.0; dim];
+    let bodies = match spec.case {
+        Case::Vibration => {
+            let l = spec.target[0] as f64 * DX;
+            vec![BoxBody::new("block", zero.clone(), vec![l; dim], zero.clone())]
+        }
+        Case::Impact { speed } => {
+            let (t, p) = (&spec.target, &spec.projectile);
+            let (mut t_min, mut t_max) = (zero.clone(), zero.clone());
+            let (mut p_min, mut p_max) = (zero.clone(), zero.clone());
+            for k in 0..dim {
+                if k == up {
+                    t_min[k] = -(t[k] as f64) * DX;
+                    p_max[k] = p[k] as f64 * DX;
                 } else {
-                    let shift = if body == 1 {
-                        (target[k] - projectile[k]) / 2 + if k == 0 { 2 } else { 0 }
-                    } else {
-                        0
-                    };
-                    ((i + shift) as f64 + 0.5) * DX
-                };
+                    let shift = (t[k] - p[k]) / 2 + if k == 0 { 2 } else { 0 };
+                    t_max[k] = t[k] as f64 * DX;
+                    p_min[k] = shift as f64 * DX;
+                    p_max[k] = (shift + p[k]) as f64 * DX;
+                }
             }
-            let mut v = Vect::<D>::zeros();
-            if body == 1 {
-                v[up] = -speed;
-            }
-            p.push(x, v, m, rho0, ETA * DX, body, 0);
+            let mut v = zero.clone();
+            v[up] = -speed;
+            vec![
+                BoxBody::new("target", t_min, t_max, zero.clone()),
+                BoxBody::new("projectile", p_min, p_max, v),
+            ]
         }
+    };
+    let mut s = BoxScene {
+        name: format!("energy-{}", spec.case.name()),
+        dim,
+        dx: DX,
+        h_over_dx: ETA,
+        origin: Some(zero),
+        material: spec.material.material(),
+        bodies,
     }
-    p
-}
-
-fn solver_config(spec: &RunSpec) -> SolverConfig {
-    SolverConfig {
-        smoothing: spec.smoothing,
-        operator: OperatorConfig {
-            correction: spec.variant,
-            ..Default::default()
-        },
-        fixed_dt: spec.fixed_dt,
-        cfl: spec.cfl,
-        hourglass: spec.hourglass,
-        energy_update: spec.update,
-        viscosity: spec.viscosity.then_some(VISCOSITY),
-        // A particle knocked out of its neighbourhood (spall of the weaker variants at
-        // 800 m/s) flies on ballistically, counted in `isolated_events`: the budget is what
-        // this check measures, and a lone particle keeps it.
-        isolated: IsolatedParticles::Ballistic,
-        ..Default::default()
-    }
+    .scene()?;
+    let d = &mut s.discretisation;
+    d.smoothing = smoothing_kind(spec.smoothing)?;
+    d.correction = spec.variant;
+    // `dt` and `cfl` may come together (the solver takes `dt` if given).
+    s.time.cfl = spec.cfl;
+    s.time.dt = spec.fixed_dt;
+    s.time.energy_update = spec.update;
+    // A particle knocked out of its neighbourhood (spall of the weaker variants at 800 m/s)
+    // flies on ballistically, counted in `isolated_events`: the budget is what this check
+    // measures, and a lone particle keeps it.
+    s.time.isolated = IsolatedParticles::Ballistic;
+    s.viscosity = spec.viscosity.then_some(VISCOSITY);
+    s.hourglass = spec.hourglass;
+    s.validate().map_err(|e| e.to_string())?;
+    Ok(s)
 }
 
 pub(super) fn build_solver<const D: usize>(spec: &RunSpec) -> Result<Solver<D>, String> {
-    let mat = spec.material.material();
-    let p: Particles<D> = match spec.case {
-        Case::Vibration => vibration_block::<D>(spec.target[0], mat.rho0),
-        Case::Impact { speed } => impact_blocks::<D>(&spec.target, &spec.projectile, speed, mat.rho0),
-    };
-    let n = p.len();
-    let mut s = Solver::new(
-        State::new(p, vec![None; n]),
-        vec![mat],
-        Domain::open(),
-        solver_config(spec),
-    )
+    let scene = scene_of(spec)?;
+    let l = spec.target[0] as f64 * DX;
+    let vibration = spec.case == Case::Vibration;
+    let (mut s, _) = build_solver_with::<D>(&scene, solver_config(&scene), |init| {
+        if vibration {
+            let p = &mut init.particles;
+            for i in 0..p.len() {
+                p.v[i] = vibration_velocity(&p.x[i], l);
+            }
+        }
+    })
     .map_err(|e| format!("setup: {e}"))?;
     s.discard_last_good();
     Ok(s)
