@@ -4,12 +4,14 @@
 use std::time::Instant;
 
 use sph_core::diagnostics::EnergyNorm;
-use sph_core::operator::{Correction, OperatorConfig};
-use sph_core::solver::{EnergyUpdate, Solver, SolverConfig, State};
-use sph_core::{Domain, Particles, Vect};
+use sph_core::operator::Correction;
+use sph_core::run::{build_solver, solver_config};
+use sph_core::scene::Scene;
+use sph_core::solver::EnergyUpdate;
 
 use super::measure::symmetry_error;
 use super::{exact_material, Case, Errors, Exact, Job, Outcome, Profile, CFL, PLATE_THICKNESS, T_FRACTIONS};
+use crate::box_scene::{smoothing_kind, BoxBody, BoxScene};
 use crate::check::CheckError;
 use crate::exact::{solve_symmetric_impact, Regime, Wave};
 use crate::progress;
@@ -64,45 +66,40 @@ impl Exact {
     }
 }
 
+/// The scene of a job: two plates of `n` particles each, `[-T, 0]` at `+V/2` and `[0, T]` at
+/// `-V/2` (each on its own lattice from its lower face: particles at `-T + (k + 1/2) dx` and
+/// `(k + 1/2) dx`), fpm, compatible energy update.
+fn scene_of(job: &Job, exact: &Exact) -> Result<Scene, String> {
+    let dx = PLATE_THICKNESS / job.n as f64;
+    let half = 0.5 * job.case.speed;
+    let mut s = BoxScene {
+        name: format!("plate-impact-1d-{}", job.case.key()),
+        dim: 1,
+        dx,
+        h_over_dx: job.variant.eta,
+        origin: None,
+        material: exact.mat.clone(),
+        bodies: vec![
+            BoxBody::new("left", vec![-PLATE_THICKNESS], vec![0.0], vec![half]),
+            BoxBody::new("right", vec![0.0], vec![PLATE_THICKNESS], vec![-half]),
+        ],
+    }
+    .scene()?;
+    s.discretisation.smoothing = smoothing_kind(job.variant.smoothing)?;
+    s.discretisation.correction = Correction::Fpm;
+    s.time.cfl = CFL;
+    s.time.energy_update = EnergyUpdate::Compatible;
+    s.viscosity = job.variant.viscosity;
+    s.hourglass = job.variant.hourglass;
+    s.validate().map_err(|e| e.to_string())?;
+    Ok(s)
+}
+
 fn run_job(job: &Job, exact: &Exact) -> Outcome {
-    let mat = exact.mat.clone();
     let n = job.n;
     let dx = PLATE_THICKNESS / n as f64;
-    let h = job.variant.eta * dx;
     let speed = job.case.speed;
-    let mut p = Particles::<1>::new();
-    for body in 0..2u32 {
-        for k in 0..n {
-            let (x, v) = if body == 0 {
-                (-PLATE_THICKNESS + (k as f64 + 0.5) * dx, 0.5 * speed)
-            } else {
-                ((k as f64 + 0.5) * dx, -0.5 * speed)
-            };
-            p.push(
-                Vect::<1>::new(x),
-                Vect::<1>::new(v),
-                mat.rho0 * dx,
-                mat.rho0,
-                h,
-                body,
-                0,
-            );
-        }
-    }
-    let np = p.len();
-    let config = SolverConfig {
-        smoothing: job.variant.smoothing,
-        operator: OperatorConfig {
-            correction: Correction::Fpm,
-            ..Default::default()
-        },
-        cfl: CFL,
-        fixed_dt: None,
-        energy_update: EnergyUpdate::Compatible,
-        viscosity: job.variant.viscosity,
-        hourglass: job.variant.hourglass,
-        ..Default::default()
-    };
+    let np = 2 * n;
     let mut out = Outcome {
         job: *job,
         dx,
@@ -126,13 +123,16 @@ fn run_job(job: &Job, exact: &Exact) -> Outcome {
         error: None,
     };
     let start = Instant::now();
-    let mut solver = match Solver::new(State::new(p, vec![None; np]), vec![mat], Domain::open(), config) {
-        Ok(s) => s,
+    let built = scene_of(job, exact)
+        .and_then(|scene| build_solver::<1>(&scene, solver_config(&scene)).map_err(|e| e.to_string()));
+    let mut solver = match built {
+        Ok((s, _)) => s,
         Err(e) => {
             out.error = Some(format!("setup: {e}"));
             return out;
         }
     };
+    out.particles = solver.len();
     solver.discard_last_good();
     let d0 = solver.diagnostics();
     let times = exact.times();
