@@ -294,7 +294,7 @@ impl Ctx<'_> {
                     Some(match f.kind {
                         FieldKind::Sine => {
                             refuse("expression", f.expression.is_some())?;
-                            VelocityField::Sine {
+                            VelocityField::Sine(SineField {
                                 amplitude: need("amplitude", f.amplitude)?,
                                 wavelength: need("wavelength", f.wavelength)?,
                                 direction: axis(
@@ -307,7 +307,7 @@ impl Ctx<'_> {
                                     })?,
                                 )?,
                                 component: axis("component", f.component)?,
-                            }
+                            })
                         }
                         FieldKind::Expression => {
                             refuse("amplitude", f.amplitude.is_some())?;

@@ -47,7 +47,7 @@ pub use crate::solver::{ContactMode, EnergyUpdate, Viscosity};
 use build::FillCache;
 pub use build::{BodyVolume, InitialState};
 pub use schema::{
-    Body, Discretisation, Group, GroupKind, Output, Probe, Profile, SceneDomain, SceneMaterial,
+    Body, Discretisation, Group, GroupKind, Output, Probe, Profile, SceneDomain, SceneMaterial, SineField,
     SmoothingKind, TimeControl, VelocityField, Wall,
 };
 

@@ -144,6 +144,20 @@ pub struct Body {
     pub shapes: Vec<Shape>,
 }
 
+/// The parameters of a sine velocity field (`VelocityField::Sine`):
+/// `v[component] += amplitude * sin(2 pi x[direction] / wavelength)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SineField {
+    /// Amplitude, m/s.
+    pub amplitude: f64,
+    /// Wavelength, m.
+    pub wavelength: f64,
+    /// Axis index of the coordinate the sine depends on.
+    pub direction: usize,
+    /// Axis index of the velocity component it sets.
+    pub component: usize,
+}
+
 /// A non-uniform initial velocity (`bodies[i].velocity_field`), added to the body's uniform
 /// `velocity`.
 #[derive(Clone, Debug, PartialEq)]
@@ -152,16 +166,7 @@ pub enum VelocityField {
     /// `v[component] += amplitude * sin(2 pi x[direction] / wavelength)`, with `x` the
     /// absolute position and axes numbered from 0 (x). `wavelength > 0`; `direction` and
     /// `component` below the dimension.
-    Sine {
-        /// Amplitude, m/s.
-        amplitude: f64,
-        /// Wavelength, m.
-        wavelength: f64,
-        /// Axis index of the coordinate the sine depends on.
-        direction: usize,
-        /// Axis index of the velocity component it sets.
-        component: usize,
-    },
+    Sine(SineField),
     /// `{ type = "expression", expression, component }`: `v[component] += f(x, y, z)`, the
     /// expression of the absolute position (m) in m/s, e.g.
     /// `"0.01 * (cos(9.4 * x) - cosh(9.4 * x))"`: `+ - * / ^`, parentheses, `sin cos tan sinh
@@ -180,7 +185,8 @@ impl VelocityField {
     /// The velocity component the field sets.
     pub fn component(&self) -> usize {
         match *self {
-            VelocityField::Sine { component, .. } | VelocityField::Expression { component, .. } => component,
+            VelocityField::Sine(SineField { component, .. })
+            | VelocityField::Expression { component, .. } => component,
         }
     }
 
@@ -189,17 +195,7 @@ impl VelocityField {
     /// scene) are the reason, for the caller to name the field.
     pub fn compile(&self, dim: usize) -> Result<CompiledField, String> {
         Ok(match self {
-            VelocityField::Sine {
-                amplitude,
-                wavelength,
-                direction,
-                component,
-            } => CompiledField::Sine {
-                amplitude: *amplitude,
-                wavelength: *wavelength,
-                direction: *direction,
-                component: *component,
-            },
+            VelocityField::Sine(f) => CompiledField::Sine(*f),
             VelocityField::Expression {
                 expression,
                 component,
@@ -239,16 +235,7 @@ pub type Expr = exmex::FlatEx<f64, exmex::FloatOpsFactory<f64>, SciNumber>;
 /// A [`VelocityField`] ready to evaluate ([`VelocityField::compile`]).
 pub enum CompiledField {
     /// See [`VelocityField::Sine`].
-    Sine {
-        /// Amplitude, m/s.
-        amplitude: f64,
-        /// Wavelength, m.
-        wavelength: f64,
-        /// Axis of the coordinate.
-        direction: usize,
-        /// Axis of the velocity component.
-        component: usize,
-    },
+    Sine(SineField),
     /// See [`VelocityField::Expression`].
     Expression {
         /// The parsed expression (boxed: it is large beside a sine).
@@ -265,12 +252,12 @@ impl CompiledField {
     /// number (the reason names the value).
     pub fn add_to(&self, x: &[f64], v: &mut [f64]) -> Result<(), String> {
         let (value, component) = match self {
-            CompiledField::Sine {
+            CompiledField::Sine(SineField {
                 amplitude,
                 wavelength,
                 direction,
                 component,
-            } => (
+            }) => (
                 amplitude * (2.0 * std::f64::consts::PI * x[*direction] / wavelength).sin(),
                 *component,
             ),

@@ -357,12 +357,12 @@ impl Scene {
                     f.compile(dim).map_err(|r| e(&format!("{fp}.expression"), r))?;
                 }
             }
-            if let Some(VelocityField::Sine {
+            if let Some(VelocityField::Sine(SineField {
                 amplitude,
                 wavelength,
                 direction,
                 component,
-            }) = b.velocity_field
+            })) = b.velocity_field
             {
                 let fp = format!("{p}.velocity_field");
                 if !amplitude.is_finite() {
