@@ -1,40 +1,58 @@
-//! Scenes of axis-aligned boxes built in code: how the checks that run a solver on lattice
+//! Scenes of boxes (and disks) built in code: how the checks that run a solver on lattice
 //! blocks get it. A [`BoxScene`] becomes scene text (the same reader and validation as a case
-//! file), its material and the run's settings are then set on the [`Scene`] value, and the
+//! file), its materials and the run's settings are then set on the [`Scene`] value, and the
 //! solver comes from [`sph_core::run::build_solver`]: one lattice builder for every check.
 
+use sph_core::geometry::Shape;
 use sph_core::material::Material;
 use sph_core::scene::{Scene, SceneMaterial, SmoothingKind};
 use sph_core::SmoothingModel;
 
-/// One body: the box `min < x < max` moving at `velocity`.
+/// One body: a shape of material `material` (an index into [`BoxScene::materials`]) moving at
+/// `velocity`.
 #[derive(Clone, Debug)]
 pub struct BoxBody {
     /// Body name.
     pub name: String,
-    /// Lower corner (`dim` components).
-    pub min: Vec<f64>,
-    /// Upper corner.
-    pub max: Vec<f64>,
+    /// Its shape: a box, or a disk in 2D.
+    pub shape: Shape,
+    /// Index of its material.
+    pub material: usize,
     /// Uniform initial velocity.
     pub velocity: Vec<f64>,
 }
 
 impl BoxBody {
-    /// The body `name` in the box `[min, max]`, moving at `velocity`.
+    /// The body `name` in the box `[min, max]` of material 0, moving at `velocity`.
     pub fn new(name: &str, min: Vec<f64>, max: Vec<f64>, velocity: Vec<f64>) -> Self {
         Self {
             name: name.to_owned(),
-            min,
-            max,
+            shape: Shape::Box { min, max },
+            material: 0,
             velocity,
         }
     }
+
+    /// The body `name` in the disk of `centre` and `radius` (2D) of material 0, moving at
+    /// `velocity`.
+    pub fn disk(name: &str, centre: Vec<f64>, radius: f64, velocity: Vec<f64>) -> Self {
+        Self {
+            name: name.to_owned(),
+            shape: Shape::Disk { centre, radius },
+            material: 0,
+            velocity,
+        }
+    }
+
+    /// The same body of material `k`.
+    pub fn of_material(self, k: usize) -> Self {
+        Self { material: k, ..self }
+    }
 }
 
-/// Boxes of one material on one square lattice of spacing `dx` (`h = h_over_dx dx`, mass
-/// `rho0 dx^D`), anchored at `origin` (`discretisation.lattice_origin`) or, without one, at
-/// each body's lower corner.
+/// Bodies on one square lattice of spacing `dx` (`h = h_over_dx dx`, mass `rho0 dx^D`),
+/// anchored at `origin` (`discretisation.lattice_origin`) or, without one, at each body's
+/// lower bounding-box corner.
 #[derive(Clone, Debug)]
 pub struct BoxScene {
     /// Scene name (in messages).
@@ -47,8 +65,8 @@ pub struct BoxScene {
     pub h_over_dx: f64,
     /// The global lattice origin, if any.
     pub origin: Option<Vec<f64>>,
-    /// The material of every body.
-    pub material: Material,
+    /// The materials (distinct names).
+    pub materials: Vec<Material>,
     /// The bodies.
     pub bodies: Vec<BoxBody>,
 }
@@ -73,24 +91,40 @@ impl BoxScene {
         if let Some(o) = &self.origin {
             text += &format!("lattice_origin = {}\n", toml_vec(o));
         }
-        // A placeholder preset: the material is set on the value below.
-        text += "[time]\nend = 1.0\n[[materials]]\nname = \"m\"\npreset = \"paper-steel\"\n";
+        text += "[time]\nend = 1.0\n";
+        // Placeholder presets: the materials are set on the value below.
+        for k in 0..self.materials.len() {
+            text += &format!("[[materials]]\nname = \"m{k}\"\npreset = \"paper-steel\"\n");
+        }
         for b in &self.bodies {
+            let shape = match &b.shape {
+                Shape::Box { min, max } => {
+                    format!("type = \"box\", min = {}, max = {}", toml_vec(min), toml_vec(max))
+                }
+                Shape::Disk { centre, radius } => {
+                    format!(
+                        "type = \"disk\", centre = {}, radius = {radius:e}",
+                        toml_vec(centre)
+                    )
+                }
+                other => return Err(format!("BoxScene has no {} bodies", other.kind())),
+            };
             text += &format!(
-                "[[bodies]]\nname = \"{}\"\nmaterial = \"m\"\nvelocity = {}\n\
-                 shapes = [ {{ type = \"box\", min = {}, max = {} }} ]\n",
+                "[[bodies]]\nname = \"{}\"\nmaterial = \"m{}\"\nvelocity = {}\n\
+                 shapes = [ {{ {shape} }} ]\n",
                 b.name,
+                b.material,
                 toml_vec(&b.velocity),
-                toml_vec(&b.min),
-                toml_vec(&b.max)
             );
         }
         let mut s = Scene::from_toml_str(&text, &self.name).map_err(|e| e.to_string())?;
-        s.materials[0] = SceneMaterial {
-            name: self.material.name.clone(),
-            preset: None,
-            material: self.material.clone(),
-        };
+        for (sm, m) in s.materials.iter_mut().zip(&self.materials) {
+            *sm = SceneMaterial {
+                name: m.name.clone(),
+                preset: None,
+                material: m.clone(),
+            };
+        }
         s.validate().map_err(|e| e.to_string())?;
         Ok(s)
     }

@@ -80,7 +80,7 @@ pub(super) fn scene_of(spec: &RunSpec) -> Result<Scene, String> {
         dx: DX,
         h_over_dx: ETA,
         origin: Some(zero),
-        material: spec.material.material(),
+        materials: vec![spec.material.material()],
         bodies,
     }
     .scene()?;

@@ -78,7 +78,7 @@ fn scene_of(job: &Job, exact: &Exact) -> Result<Scene, String> {
         dx,
         h_over_dx: job.variant.eta,
         origin: None,
-        material: exact.mat.clone(),
+        materials: vec![exact.mat.clone()],
         bodies: vec![
             BoxBody::new("left", vec![-PLATE_THICKNESS], vec![0.0], vec![half]),
             BoxBody::new("right", vec![0.0], vec![PLATE_THICKNESS], vec![-half]),
