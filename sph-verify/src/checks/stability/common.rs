@@ -1,4 +1,4 @@
-//! Shared pieces of the stability map: the method variants, lattice bodies, a run driver that
+//! Shared pieces of the stability map: the method variants, the scenes of its runs, a run driver that
 //! tracks the extreme values of a run, and a job runner (one single-threaded rayon pool per
 //! worker, so the small runs of the map use both cores without oversubscribing them).
 
@@ -7,9 +7,12 @@ use std::time::Instant;
 use sph_core::diagnostics::EnergyNorm;
 use sph_core::material::{Eos, Material, Strength};
 use sph_core::operator::{Correction, OperatorConfig};
+use sph_core::run::{build_solver_with, solver_config};
+use sph_core::scene::{InitialState, Scene};
 use sph_core::solver::{Solver, SolverConfig};
 use sph_core::{smoothing, Particles, SmoothingModel, Vect};
 
+use crate::box_scene::{BoxBody, BoxScene};
 use crate::check::Cell;
 use crate::report::fmt_num;
 
@@ -74,31 +77,74 @@ pub fn elastic_material(name: &str, rho0: f64, e: f64, nu: f64) -> Material {
     }
 }
 
-/// Push an `nx x ny` square-lattice block (spacing `dx`, lower corner `lo`, points at the cell
-/// centres) with velocity `v(x)`.
-#[allow(clippy::too_many_arguments)]
-pub fn push_block(
-    p: &mut Particles<2>,
-    nx: usize,
-    ny: usize,
-    dx: f64,
-    lo: [f64; 2],
-    mat: &Material,
-    mat_id: u32,
-    body: u32,
-    v: impl Fn(&Vect<2>) -> Vect<2>,
-) {
-    for j in 0..ny {
-        for i in 0..nx {
-            let x = Vect::<2>::new(lo[0] + (i as f64 + 0.5) * dx, lo[1] + (j as f64 + 0.5) * dx);
-            p.push(x, v(&x), mat.rho0 * dx * dx, mat.rho0, ETA * dx, body, mat_id);
+/// The scene of `bodies` (2D, spacing `dx`, `h = ETA dx`, each body anchored at its lower
+/// corner, `materials` by index), with the run's defaults: fpm, compatible update, no
+/// viscosity (change fields and validate again, or pass them to [`build_variant`]).
+pub fn scene(name: &str, dx: f64, materials: Vec<Material>, bodies: Vec<BoxBody>) -> Result<Scene, String> {
+    BoxScene {
+        name: name.to_owned(),
+        dim: 2,
+        dx,
+        h_over_dx: ETA,
+        origin: None,
+        materials,
+        bodies,
+    }
+    .scene()
+}
+
+/// The solver of `scene` with one variant of the map: the correction `c` on the scene, the
+/// smoothing model `s` and the Courant number `cfl` on its configuration (the map's sweeps go
+/// beyond the `cfl <= 1` of scene files, and a tensor-limited model carries its limiter), and
+/// `edit` applied to the initial state (velocity fields, prescribed particles). Returns the
+/// solver (its last good state discarded: the map's runs do not restart) and the state it
+/// started from.
+pub fn build_variant(
+    scene: &mut Scene,
+    c: Correction,
+    s: SmoothingModel,
+    cfl: f64,
+    edit: impl FnOnce(&mut InitialState<2>),
+) -> Result<(Solver<2>, InitialState<2>), String> {
+    build_variant_with(scene, c, s, cfl, |_| {}, edit)
+}
+
+/// [`build_variant`] with `tweak` applied to the configuration (a setting no scene key has).
+pub fn build_variant_with(
+    scene: &mut Scene,
+    c: Correction,
+    s: SmoothingModel,
+    cfl: f64,
+    tweak: impl FnOnce(&mut SolverConfig),
+    edit: impl FnOnce(&mut InitialState<2>),
+) -> Result<(Solver<2>, InitialState<2>), String> {
+    scene.discretisation.correction = c;
+    scene.validate().map_err(|e| e.to_string())?;
+    let mut config = SolverConfig {
+        cfl,
+        smoothing: s,
+        ..solver_config(scene)
+    };
+    tweak(&mut config);
+    let (mut solver, init) = build_solver_with::<2>(scene, config, edit).map_err(|e| e.to_string())?;
+    solver.discard_last_good();
+    Ok((solver, init))
+}
+
+/// Set the velocity of every particle of body `body` to `v(x)`.
+pub fn set_velocity(init: &mut InitialState<2>, body: u32, v: impl Fn(&Vect<2>) -> Vect<2>) {
+    let p = &mut init.particles;
+    for i in 0..p.len() {
+        if p.body[i] == body {
+            p.v[i] = v(&p.x[i]);
         }
     }
 }
 
 /// Push the square-lattice points (spacing `dx`, lattice anchored at `centre - r_out`, cell
-/// centres) strictly inside the annulus `r_in < |x - centre| < r_out` with velocity `v`. A disk
-/// is `r_in = 0`.
+/// centres) strictly inside the annulus `r_in < |x - centre| < r_out` with velocity `v`. Only
+/// the rings of the tension part use it: a scene has no shape with a hole (its bodies are
+/// unions of shapes).
 #[allow(clippy::too_many_arguments)]
 pub fn push_annulus(
     p: &mut Particles<2>,

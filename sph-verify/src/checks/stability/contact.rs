@@ -16,10 +16,11 @@ use std::fmt::Write as _;
 
 use sph_core::material::{self, Eos, Material, Strength};
 use sph_core::operator::Correction;
-use sph_core::solver::{ContactMode, Solver, State};
-use sph_core::{Domain, Particles, SmoothingModel, Vect};
+use sph_core::solver::ContactMode;
+use sph_core::{Particles, SmoothingModel};
 
 use super::common::{self, corr_key, smooth_key, RunStats};
+use crate::box_scene::BoxBody;
 use crate::check::{CheckReport, Table, Tier};
 use crate::report::{fmt_num, md_table};
 
@@ -101,46 +102,37 @@ fn run_one(plan: &Plan, mode: ContactMode, c: Correction, s: SmoothingModel) -> 
     let steel = material::paper_steel_elastic();
     let soft = soft(&steel);
     let c_soft = soft.longitudinal_sound_speed(soft.rho0, 0.0);
-    let mut p = Particles::<2>::new();
     let (nx, ny) = (plan.nx, plan.ny);
     let h_soft = ny as f64 * DX;
+    let zero = vec![0.0; 2];
     // Steel first (body 0), on top of the soft block (body 1), rows one spacing apart.
-    common::push_block(
-        &mut p,
-        nx / 2,
-        ny / 2,
-        DX,
-        [(nx / 4) as f64 * DX, h_soft],
-        &steel,
-        0,
-        0,
-        |_| Vect::<2>::new(0.0, -V),
-    );
-    common::push_block(&mut p, nx, ny, DX, [0.0, 0.0], &soft, 1, 1, |_| {
-        Vect::<2>::zeros()
-    });
-    let np = p.len();
-    let mut cfg = common::config(c, s, 0.3);
-    cfg.contact = mode;
+    let x0 = (nx / 4) as f64 * DX;
+    let bodies = vec![
+        BoxBody::new(
+            "steel",
+            vec![x0, h_soft],
+            vec![x0 + (nx / 2) as f64 * DX, h_soft + (ny / 2) as f64 * DX],
+            vec![0.0, -V],
+        ),
+        BoxBody::new("soft", zero.clone(), vec![nx as f64 * DX, h_soft], zero).of_material(1),
+    ];
     let mut out = Outcome {
         st: RunStats::default(),
         phys_err: 0.0,
         min_cross: 1.0,
         close_pairs_max: 0,
     };
-    let mut solver = match Solver::new(
-        State::new(p, vec![None; np]),
-        vec![steel, soft],
-        Domain::open(),
-        cfg,
-    ) {
-        Ok(s) => s,
+    let built = common::scene("contact", DX, vec![steel, soft], bodies).and_then(|mut scene| {
+        scene.contact = mode;
+        common::build_variant(&mut scene, c, s, 0.3, |_| {})
+    });
+    let mut solver = match built {
+        Ok((s, _)) => s,
         Err(e) => {
             out.st.error = Some(format!("setup: {e}"));
             return out;
         }
     };
-    solver.discard_last_good();
     let d0 = solver.diagnostics();
     let phys0 = d0.kinetic + d0.internal + d0.penalty_energy;
     let t_end = plan.transits * h_soft / c_soft;

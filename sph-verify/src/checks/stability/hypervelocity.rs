@@ -16,10 +16,11 @@ use std::fmt::Write as _;
 
 use sph_core::material;
 use sph_core::operator::Correction;
-use sph_core::solver::{Solver, State, Viscosity};
-use sph_core::{Domain, Particles, SmoothingModel, Vect};
+use sph_core::solver::Viscosity;
+use sph_core::SmoothingModel;
 
 use super::common::{self, corr_key, smooth_key, RunStats};
+use crate::box_scene::BoxBody;
 use crate::check::{CheckReport, Table, Tier};
 use crate::plot::{self, Series};
 use crate::report::{fmt_num, md_table};
@@ -65,36 +66,36 @@ fn n_of(tier: Tier) -> usize {
 }
 
 fn run_one(n: usize, geo: Geometry, v: u32, c: Correction, s: SmoothingModel) -> (usize, RunStats) {
-    let mat = material::paper_steel();
-    let mut p = Particles::<2>::new();
     let h = (n / 2) as f64 * DX;
-    let vel = Vect::<2>::new(0.0, -(v as f64));
-    match geo {
-        Geometry::Blocks => {
-            common::push_block(&mut p, n, n / 2, DX, [0.0, h], &mat, 0, 0, |_| vel);
-            common::push_block(&mut p, n, n / 2, DX, [0.0, 0.0], &mat, 0, 1, |_| {
-                Vect::<2>::zeros()
-            });
-        }
+    let vel = vec![0.0, -(v as f64)];
+    let zero = vec![0.0; 2];
+    // Projectile first (body 0), then the target (body 1) below it.
+    let bodies = match geo {
+        Geometry::Blocks => vec![
+            BoxBody::new("projectile", vec![0.0, h], vec![n as f64 * DX, 2.0 * h], vel),
+            BoxBody::new("target", zero.clone(), vec![n as f64 * DX, h], zero),
+        ],
         Geometry::Disk => {
             let r = (n / 4) as f64 * DX;
-            common::push_annulus(&mut p, [n as f64 * DX, h + r], 0.0, r, DX, &mat, 0, 0, vel);
-            common::push_block(&mut p, 2 * n, n / 2, DX, [0.0, 0.0], &mat, 0, 1, |_| {
-                Vect::<2>::zeros()
-            });
+            vec![
+                BoxBody::disk("projectile", vec![n as f64 * DX, h + r], r, vel),
+                BoxBody::new("target", zero.clone(), vec![(2 * n) as f64 * DX, h], zero),
+            ]
         }
-    }
-    let np = p.len();
-    let mut cfg = common::config(c, s, 0.3);
-    cfg.viscosity = Some(Viscosity {
-        linear: 0.5,
-        quadratic: 1.0,
-    });
-    let mut solver = match Solver::new(State::new(p, vec![None; np]), vec![mat], Domain::open(), cfg) {
-        Ok(s) => s,
+    };
+    let built =
+        common::scene("hypervelocity", DX, vec![material::paper_steel()], bodies).and_then(|mut scene| {
+            scene.viscosity = Some(Viscosity {
+                linear: 0.5,
+                quadratic: 1.0,
+            });
+            common::build_variant(&mut scene, c, s, 0.3, |_| {})
+        });
+    let mut solver = match built {
+        Ok((s, _)) => s,
         Err(e) => {
             return (
-                np,
+                0,
                 RunStats {
                     error: Some(format!("setup: {e}")),
                     ..Default::default()
@@ -102,7 +103,7 @@ fn run_one(n: usize, geo: Geometry, v: u32, c: Correction, s: SmoothingModel) ->
             )
         }
     };
-    solver.discard_last_good();
+    let np = solver.len();
     let t_end = 3.0 * h / C_L;
     (np, common::drive(&mut solver, t_end, 200_000, |_| None, |_| {}))
 }

@@ -18,10 +18,11 @@ use std::f64::consts::PI;
 use std::fmt::Write as _;
 
 use sph_core::operator::Correction;
-use sph_core::solver::{Solver, State};
-use sph_core::{Domain, Particles, SmoothingModel, Vect};
+use sph_core::solver::Solver;
+use sph_core::{SmoothingModel, Vect};
 
 use super::common::{self, corr_key, smooth_key, RunStats};
+use crate::box_scene::BoxBody;
 use crate::check::{Cell, CheckReport, Table, Tier};
 use crate::report::{fmt_num, md_table};
 
@@ -70,23 +71,26 @@ fn block_run(n: usize, nu: f64, c: Correction, s: SmoothingModel) -> RunStats {
     let mat = common::elastic_material("near-incompressible", RHO, E, nu);
     let (_, c_s) = speeds(nu);
     let l = n as f64 * DX;
-    let mut p = Particles::<2>::new();
-    common::push_block(&mut p, n, n, DX, [0.0, 0.0], &mat, 0, 0, |x| {
-        let mut v = Vect::<2>::zeros();
-        for k in 0..2 {
-            v[k] = 0.7 * V_BLOCK * (PI * x[(k + 1) % 2] / l).sin() + 0.6 * V_BLOCK * (x[k] / l - 0.5);
-        }
-        v
-    });
-    let v0 = p.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
-    let np = p.len();
-    let mut solver = match Solver::new(
-        State::new(p, vec![None; np]),
+    let zero = vec![0.0; 2];
+    let built = common::scene(
+        "incompressible-block",
+        DX,
         vec![mat],
-        Domain::open(),
-        common::config(c, s, CFL),
-    ) {
-        Ok(s) => s,
+        vec![BoxBody::new("block", zero.clone(), vec![l, l], zero)],
+    )
+    .and_then(|mut scene| {
+        common::build_variant(&mut scene, c, s, CFL, |init| {
+            common::set_velocity(init, 0, |x| {
+                let mut v = Vect::<2>::zeros();
+                for k in 0..2 {
+                    v[k] = 0.7 * V_BLOCK * (PI * x[(k + 1) % 2] / l).sin() + 0.6 * V_BLOCK * (x[k] / l - 0.5);
+                }
+                v
+            })
+        })
+    });
+    let (mut solver, init) = match built {
+        Ok(x) => x,
         Err(e) => {
             return RunStats {
                 error: Some(format!("setup: {e}")),
@@ -94,7 +98,7 @@ fn block_run(n: usize, nu: f64, c: Correction, s: SmoothingModel) -> RunStats {
             }
         }
     };
-    solver.discard_last_good();
+    let v0 = init.particles.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
     let t_end = 2.0 * l / c_s;
     common::drive(
         &mut solver,
@@ -133,34 +137,48 @@ fn wave_run(ppw: usize, nu: f64, c: Correction, shear: bool) -> Wave {
     let k = 2.0 * PI / lambda;
     let v0 = STRAIN * c_exact;
     let comp = usize::from(shear);
-    let mut p = Particles::<2>::new();
-    common::push_block(&mut p, ppw, ACROSS, DX, [0.0, 0.0], &mat, 0, 0, |x| {
-        let mut v = Vect::<2>::zeros();
-        v[comp] = v0 * (k * x[0]).sin();
-        v
-    });
-    let sin_k: Vec<f64> = p.x.iter().map(|x| (k * x[0]).sin()).collect();
-    let norm: f64 = sin_k.iter().zip(&p.m).map(|(s, m)| m * s * s).sum();
-    let mut domain = Domain::<2>::open();
-    domain.periodic[0] = Some((0.0, lambda));
-    domain.periodic[1] = Some((0.0, ACROSS as f64 * DX));
-    let np = p.len();
     let mut out = Wave {
         c_exact,
         c_measured: Err("not run".into()),
         dt: 0.0,
         steps: 0,
     };
-    let mut cfg = common::config(c, SmoothingModel::Tensor, CFL);
-    cfg.resort_every = 0;
-    let mut solver = match Solver::new(State::new(p, vec![None; np]), vec![mat], domain, cfg) {
-        Ok(s) => s,
+    let zero = vec![0.0; 2];
+    let width = ACROSS as f64 * DX;
+    let built = common::scene(
+        "incompressible-wave",
+        DX,
+        vec![mat],
+        vec![BoxBody::new("strip", zero.clone(), vec![lambda, width], zero)],
+    )
+    .and_then(|mut scene| {
+        scene.domain.periodic[0] = Some((0.0, lambda));
+        scene.domain.periodic[1] = Some((0.0, width));
+        common::build_variant_with(
+            &mut scene,
+            c,
+            SmoothingModel::Tensor,
+            CFL,
+            |cfg| cfg.resort_every = 0,
+            |init| {
+                common::set_velocity(init, 0, |x| {
+                    let mut v = Vect::<2>::zeros();
+                    v[comp] = v0 * (k * x[0]).sin();
+                    v
+                })
+            },
+        )
+    });
+    let (mut solver, init) = match built {
+        Ok(x) => x,
         Err(e) => {
             out.c_measured = Err(format!("setup: {e}"));
             return out;
         }
     };
-    solver.discard_last_good();
+    let p = &init.particles;
+    let sin_k: Vec<f64> = p.x.iter().map(|x| (k * x[0]).sin()).collect();
+    let norm: f64 = sin_k.iter().zip(&p.m).map(|(s, m)| m * s * s).sum();
     let amplitude = |s: &Solver<2>| -> f64 {
         let pp = &s.state.particles;
         (0..pp.len())

@@ -63,6 +63,7 @@ use sph_core::operator::{build_from_tensors, Correction, OperatorConfig};
 use sph_core::solver::{Solver, SolverConfig, State};
 use sph_core::{Domain, Mat, Particles, SmoothingModel, Vect};
 
+use crate::box_scene::BoxBody;
 use crate::check::{Check, CheckContext, CheckError, CheckReport, Table, Tier};
 use crate::report::{fmt_num, md_table};
 use crate::study::{all_required_met, criteria_table, Criterion};
@@ -163,22 +164,14 @@ impl CflCase {
     }
 }
 
-/// A free `n x n` block with a smooth rotating and expanding velocity field of ~`v0`.
-fn block(n: usize, mat: &Material, v0: f64) -> Particles<2> {
-    let mut p = Particles::<2>::new();
-    let l = n as f64 * DX;
-    for j in 0..n {
-        for i in 0..n {
-            let x = Vect::<2>::new((i as f64 + 0.5) * DX, (j as f64 + 0.5) * DX);
-            let mut v = Vect::<2>::zeros();
-            for k in 0..2 {
-                v[k] = 0.7 * v0 * (std::f64::consts::PI * x[(k + 1) % 2] / l).sin()
-                    + 0.6 * v0 * (x[k] / l - 0.5);
-            }
-            p.push(x, v, mat.rho0 * DX * DX, mat.rho0, ETA * DX, 0, 0);
-        }
+/// The velocity at `x` of a free block of side `l`: a smooth rotating and expanding field of
+/// ~`v0`.
+fn block_velocity(x: &Vect<2>, l: f64, v0: f64) -> Vect<2> {
+    let mut v = Vect::<2>::zeros();
+    for k in 0..2 {
+        v[k] = 0.7 * v0 * (std::f64::consts::PI * x[(k + 1) % 2] / l).sin() + 0.6 * v0 * (x[k] / l - 0.5);
     }
-    p
+    v
 }
 
 fn max_speed(p: &Particles<2>) -> f64 {
@@ -195,19 +188,16 @@ fn stable_at(
     s: SmoothingModel,
     cfl: f64,
 ) -> Result<f64, String> {
-    let mat = case.material();
-    let p = block(n, &mat, case.v0());
-    let np = p.len();
-    let v0 = max_speed(&p);
+    let l = n as f64 * DX;
+    let (v0, zero) = (case.v0(), vec![0.0; 2]);
+    let block = BoxBody::new("block", zero.clone(), vec![l, l], zero);
+    let mut scene = common::scene("cfl-block", DX, vec![case.material()], vec![block])?;
+    let (mut solver, init) = common::build_variant(&mut scene, c, s, cfl, |init| {
+        common::set_velocity(init, 0, |x| block_velocity(x, l, v0))
+    })?;
+    let p = &init.particles;
+    let v0 = max_speed(p);
     let mv0: f64 = p.v.iter().zip(&p.m).map(|(v, m)| m * v.norm()).sum();
-    let mut solver = Solver::new(
-        State::new(p, vec![None; np]),
-        vec![mat],
-        Domain::open(),
-        config(c, s, cfl),
-    )
-    .map_err(|e| e.to_string())?;
-    solver.discard_last_good();
     let d0 = solver.diagnostics();
     let mut eps_p: f64 = 0.0;
     for _ in 0..steps {

@@ -14,10 +14,10 @@ use std::fmt::Write as _;
 use sph_core::material;
 use sph_core::operator::Correction;
 use sph_core::smoothing::AnisotropyLimiter;
-use sph_core::solver::{Solver, State};
-use sph_core::{Domain, Particles, SmoothingModel, Vect};
+use sph_core::{SmoothingModel, Vect};
 
 use super::common::{self, corr_key, RunStats};
+use crate::box_scene::BoxBody;
 use crate::check::{CheckReport, Table, Tier};
 use crate::plot::{self, Series};
 use crate::report::{fmt_num, md_table};
@@ -89,21 +89,29 @@ fn run_one(plan: &Plan, c: Correction, s: SmoothingModel) -> (RunStats, Vec<(f64
     let h = plan.ny as f64 * DX;
     let yc = 0.5 * h;
     let gamma_dot = 2.0 * V / h;
-    let mut p = Particles::<2>::new();
-    common::push_block(&mut p, plan.nx, plan.ny, DX, [0.0, 0.0], &mat, 0, 0, |x| {
-        Vect::<2>::new(gamma_dot * (x[1] - yc), 0.0)
-    });
     let band = DRIVER_ROWS as f64 * DX;
-    let prescribed: Vec<Option<Vect<2>>> =
-        p.x.iter()
-            .zip(&p.v)
-            .map(|(x, v)| (x[1] < band || x[1] > h - band).then_some(*v))
-            .collect();
-    let mut domain = Domain::<2>::open();
-    domain.periodic[0] = Some((0.0, plan.nx as f64 * DX));
-    let cfg = common::config(c, s, 0.3);
-    let mut solver = match Solver::new(State::new(p, prescribed), vec![mat], domain, cfg) {
-        Ok(s) => s,
+    let (w, zero) = (plan.nx as f64 * DX, vec![0.0; 2]);
+    let built = common::scene(
+        "shear",
+        DX,
+        vec![mat],
+        vec![BoxBody::new("block", zero.clone(), vec![w, h], zero)],
+    )
+    .and_then(|mut scene| {
+        scene.domain.periodic[0] = Some((0.0, w));
+        common::build_variant(&mut scene, c, s, 0.3, |init| {
+            common::set_velocity(init, 0, |x| Vect::<2>::new(gamma_dot * (x[1] - yc), 0.0));
+            // The driver bands keep their initial velocity.
+            let p = &init.particles;
+            init.prescribed =
+                p.x.iter()
+                    .zip(&p.v)
+                    .map(|(x, v)| (x[1] < band || x[1] > h - band).then_some(*v))
+                    .collect();
+        })
+    });
+    let mut solver = match built {
+        Ok((s, _)) => s,
         Err(e) => {
             let st = RunStats {
                 error: Some(format!("setup: {e}")),
@@ -112,7 +120,6 @@ fn run_one(plan: &Plan, c: Correction, s: SmoothingModel) -> (RunStats, Vec<(f64
             return (st, Vec::new());
         }
     };
-    solver.discard_last_good();
     let t_end = plan.gamma / gamma_dot;
     let mut history = vec![(0.0, common::aspect_max(&solver.state.particles))];
     let st = common::drive(

@@ -28,6 +28,7 @@ use sph_core::solver::{ContactMode, Solver, State};
 use sph_core::{smoothing, Domain, Particles, SmoothingModel, Vect};
 
 use super::common::{self, corr_key, smooth_key, RunStats};
+use crate::box_scene::BoxBody;
 use crate::check::{CheckReport, Table, Tier};
 use crate::plot::{self, ColourMode};
 use crate::report::{fmt_num, md_table};
@@ -161,30 +162,32 @@ fn sample(s: &Solver<2>, dx: f64, n0: &[usize], interior: &[bool], w: &mut Worst
     w.final_fragments = m.fragments;
 }
 
+/// The solver of a run, with its lattice spacing and end time. The bar is a scene; the rings
+/// are built here (a ring is a disk with a hole, which no scene shape is).
 fn setup(
     plan: &Plan,
     case: Case,
-) -> (
-    Particles<2>,
-    Vec<Option<Vect<2>>>,
-    Vec<material::Material>,
-    f64,
-    f64,
-    ContactMode,
-) {
-    let mut p = Particles::<2>::new();
+    c: Correction,
+    s: SmoothingModel,
+    hg: Option<f64>,
+) -> Result<(Solver<2>, f64, f64), String> {
     match case {
         Case::Bar => {
-            let mat = material::paper_steel();
             let (nx, ny) = plan.bar;
             let l = nx as f64 * BAR_DX;
             let xc = 0.5 * l;
             let eps_dot = 2.0 * V_END / l;
-            common::push_block(&mut p, nx, ny, BAR_DX, [0.0, 0.0], &mat, 0, 0, |x| {
-                Vect::<2>::new(eps_dot * (x[0] - xc), 0.0)
-            });
-            let prescribed =
-                p.x.iter()
+            let zero = vec![0.0; 2];
+            let bar = BoxBody::new("bar", zero.clone(), vec![l, ny as f64 * BAR_DX], zero);
+            let mut scene = common::scene("tension-bar", BAR_DX, vec![material::paper_steel()], vec![bar])?;
+            scene.hourglass = hg;
+            let (solver, _) = common::build_variant(&mut scene, c, s, 0.3, |init| {
+                common::set_velocity(init, 0, |x| Vect::<2>::new(eps_dot * (x[0] - xc), 0.0));
+                // Two columns at each end pulled apart at +-V_END.
+                init.prescribed = init
+                    .particles
+                    .x
+                    .iter()
                     .map(|x| {
                         if x[0] < 2.0 * BAR_DX {
                             Some(Vect::<2>::new(-V_END, 0.0))
@@ -195,10 +198,12 @@ fn setup(
                         }
                     })
                     .collect();
+            })?;
             let t_end = STRAIN_END * l / (2.0 * V_END);
-            (p, prescribed, vec![mat], BAR_DX, t_end, ContactMode::Continuum)
+            Ok((solver, BAR_DX, t_end))
         }
         Case::Rings => {
+            let mut p = Particles::<2>::new();
             let mat = common::elastic_material("rubber-gms2001", RING_RHO, RING_E, RING_NU);
             let k = mat.eos.reference_bulk_modulus(RING_RHO);
             let v = RING_MACH * (k / RING_RHO).sqrt();
@@ -227,42 +232,37 @@ fn setup(
                 Vect::<2>::new(-v, 0.0),
             );
             let n = p.len();
-            (
-                p,
-                vec![None; n],
-                vec![mat],
-                dx,
-                plan.ring_t_end,
-                ContactMode::Separable,
-            )
+            let mut cfg = common::config(c, s, 0.3);
+            cfg.contact = ContactMode::Separable;
+            cfg.hourglass = hg;
+            let mut solver = Solver::new(State::new(p, vec![None; n]), vec![mat], Domain::open(), cfg)
+                .map_err(|e| e.to_string())?;
+            solver.discard_last_good();
+            Ok((solver, dx, plan.ring_t_end))
         }
     }
 }
 
 fn run_one(plan: &Plan, case: Case, c: Correction, s: SmoothingModel, hg: Option<f64>) -> Outcome {
-    let (p, prescribed, mats, dx, t_end, mode) = setup(plan, case);
-    let np = p.len();
-    let mut cfg = common::config(c, s, 0.3);
-    cfg.contact = mode;
-    cfg.hourglass = hg;
     let mut out = Outcome {
         st: RunStats::default(),
         worst: Worst {
             min_spacing: f64::INFINITY,
             ..Default::default()
         },
-        particles: np,
+        particles: 0,
         xy: Vec::new(),
         support: Vec::new(),
     };
-    let mut solver = match Solver::new(State::new(p, prescribed), mats, Domain::open(), cfg) {
-        Ok(s) => s,
+    let (mut solver, dx, t_end) = match setup(plan, case, c, s, hg) {
+        Ok(x) => x,
         Err(e) => {
             out.st.error = Some(format!("setup: {e}"));
             return out;
         }
     };
-    solver.discard_last_good();
+    let np = solver.len();
+    out.particles = np;
     let mut n0 = vec![0usize; np];
     {
         let p = &solver.state.particles;
