@@ -113,6 +113,7 @@ impl Ctx<'_> {
         let discretisation = Discretisation {
             dx: d.dx,
             lattice: d.lattice,
+            lattice_origin: d.lattice_origin,
             h_over_dx: d.h_over_dx,
             smoothing: d.smoothing,
             limiter: d.limiter,
@@ -293,7 +294,7 @@ impl Ctx<'_> {
                     Some(match f.kind {
                         FieldKind::Sine => {
                             refuse("expression", f.expression.is_some())?;
-                            VelocityField::Sine {
+                            VelocityField::Sine(SineField {
                                 amplitude: need("amplitude", f.amplitude)?,
                                 wavelength: need("wavelength", f.wavelength)?,
                                 direction: axis(
@@ -306,7 +307,7 @@ impl Ctx<'_> {
                                     })?,
                                 )?,
                                 component: axis("component", f.component)?,
-                            }
+                            })
                         }
                         FieldKind::Expression => {
                             refuse("amplitude", f.amplitude.is_some())?;
