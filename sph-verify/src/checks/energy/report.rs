@@ -1,4 +1,5 @@
-//! The `energy` report: metrics, pass criteria and the Markdown, from the measured rows.
+//! The `energy` report: metrics, pass criteria and the Markdown, from the measured rows. One
+//! function per group of metrics, per group of targets and per section of `report.md`.
 
 use std::fmt::Write as _;
 
@@ -23,6 +24,12 @@ fn max_of(it: impl Iterator<Item = f64>) -> f64 {
 
 fn pass_str(b: bool) -> String {
     if b { "PASS" } else { "**FAIL**" }.to_owned()
+}
+
+/// A run that a guard stopped while it was still stable (one that stopped after becoming
+/// unstable is counted as unstable: the stop is the consequence of the instability).
+fn stopped_stable(r: &RunResult) -> bool {
+    !r.ok() && r.unstable_from.is_none()
 }
 
 pub(super) fn build_report(
@@ -50,24 +57,78 @@ pub(super) fn build_report(
             .count() as f64,
     );
 
-    // ---- metrics and targets
+    let stats = run_metrics(&mut rep, ident, runs, drift);
+    let per_variant: Vec<VariantSummary> = Correction::ALL
+        .into_iter()
+        .map(|v| variant_summary(&mut rep, v, ident, runs, &stats.ok_runs))
+        .collect();
+    let dr = drift_metrics(&mut rep, drift);
+    let mut targets: Vec<Target> = per_variant.iter().flat_map(variant_targets).collect();
+    targets.extend(study_targets(&stats, &dr));
+    verdict(&mut rep, runs, &stats, &per_variant, &dr, &targets);
+
+    let ok_runs = &stats.ok_runs;
+    let failed_runs = &stats.failed_runs;
+    let mut md = String::new();
+    definitions_md(&mut md, plan, drift);
+    targets_md(&mut md, &targets);
+    above_targets_md(&mut md, ok_runs);
+    isolated_md(&mut md, runs);
+    unstable_md(&mut md, runs);
+    diagnosis_md(&mut md, runs, diag);
+    diagnosis_summary_md(&mut md, diag);
+    stopped_md(&mut md, failed_runs);
+    identity_md(&mut md, ident);
+    runs_md(&mut md, runs);
+    drift_md(&mut md, drift, &dr);
+    rep.md(md);
+
+    for (name, svg) in plots(runs, &dr.comp, &dr.expl)? {
+        rep.plot(name, svg);
+    }
+    Ok(rep)
+}
+
+/// Whole-study maxima and counts over the identity states and the runs, shared by the
+/// metrics, the targets and the verdict.
+struct RunStats<'a> {
+    /// Runs that took at least one step (conservation is measured over the steps a run took:
+    /// up to its stop, if it stopped; up to its onset, if it became unstable).
+    ok_runs: Vec<&'a RunResult>,
+    /// Runs that did not complete every step.
+    failed_runs: Vec<&'a RunResult>,
+    /// The impact runs.
+    impacts: Vec<&'a RunResult>,
+    completed: usize,
+    id_max: f64,
+    solver_id_max: f64,
+    energy_max: f64,
+    mom_max: f64,
+    ang_max: f64,
+    /// Smallest `eps_p_max` over the measured impacts (0 if there are none).
+    eps_p_min: f64,
+}
+
+/// The whole-study metrics (identity, run counts, conservation maxima, plastic strain of the
+/// impacts).
+fn run_metrics<'a>(
+    rep: &mut CheckReport,
+    ident: &[IdentityRow],
+    runs: &'a [RunResult],
+    drift: &[DriftRow],
+) -> RunStats<'a> {
     let id_max = max_of(ident.iter().map(|r| r.err));
     rep.metric("energy_identity_err_max", id_max);
     rep.metric("identity_states", ident.len() as f64);
     let force_sum_max = max_of(ident.iter().map(|r| r.force_sum_err));
     rep.metric("force_sum_err_max", force_sum_max);
-    // Conservation is measured over every step a run took (up to its stop, if it stopped; up
-    // to its onset, if it became unstable).
     let ok_runs: Vec<&RunResult> = runs.iter().filter(|r| r.measured()).collect();
     let completed = runs.iter().filter(|r| r.ok()).count();
-    // A run that a guard stopped after it had become unstable is counted as unstable (the stop
-    // is the consequence of the instability), not as a failed run.
     let failed_runs: Vec<&RunResult> = runs.iter().filter(|r| !r.ok()).collect();
-    let stopped_stable = |r: &&&RunResult| !r.ok() && r.unstable_from.is_none();
     rep.metric("runs_total", runs.len() as f64);
     rep.metric(
         "runs_failed",
-        failed_runs.iter().filter(stopped_stable).count() as f64,
+        failed_runs.iter().filter(|r| stopped_stable(r)).count() as f64,
     );
     rep.metric(
         "runs_stopped_after_unstable",
@@ -125,83 +186,121 @@ pub(super) fn build_report(
         "impact_eps_p_max_max",
         max_of(impacts.iter().filter(|r| r.measured()).map(|r| r.eps_p_max)),
     );
-
-    struct VariantSummary {
-        v: Correction,
-        identity: f64,
-        torque: Option<f64>,
-        energy: f64,
-        momentum: f64,
-        angular: f64,
-        solver_identity: f64,
-        runs: usize,
-        failed: usize,
-        unstable: usize,
-        stopped_unstable: usize,
-        held: f64,
-        fallbacks: u64,
+    RunStats {
+        ok_runs,
+        failed_runs,
+        impacts,
+        completed,
+        id_max,
+        solver_id_max,
+        energy_max,
+        mom_max,
+        ang_max,
+        eps_p_min,
     }
-    let mut per_variant = Vec::new();
-    for v in Correction::ALL {
-        let key = variant_key(v);
-        let idr: Vec<&IdentityRow> = ident.iter().filter(|r| r.variant == v).collect();
-        let rr: Vec<&&RunResult> = ok_runs.iter().filter(|r| r.spec.variant == v).collect();
-        let s = VariantSummary {
-            v,
-            identity: max_of(idr.iter().map(|r| r.err)),
-            torque: idr.iter().filter_map(|r| r.torque_err).reduce(f64::max),
-            energy: max_of(rr.iter().map(|r| r.energy_err)),
-            momentum: max_of(rr.iter().map(|r| r.momentum_err)),
-            angular: max_of(rr.iter().map(|r| r.angular_err)),
-            solver_identity: max_of(rr.iter().map(|r| r.identity_err)),
-            runs: runs.iter().filter(|r| r.spec.variant == v).count(),
-            failed: failed_runs
-                .iter()
-                .filter(|r| r.spec.variant == v)
-                .filter(stopped_stable)
-                .count(),
-            unstable: runs
-                .iter()
-                .filter(|r| r.spec.variant == v && r.unstable_from.is_some())
-                .count(),
-            stopped_unstable: runs
-                .iter()
-                .filter(|r| r.spec.variant == v && !r.ok() && r.unstable_from.is_some())
-                .count(),
-            held: max_of(rr.iter().map(|r| r.energy_err_held)),
-            fallbacks: rr.iter().map(|r| r.fallbacks).sum(),
-        };
-        rep.metric(format!("{key}_energy_identity_err_max"), s.identity);
-        if let Some(tq) = s.torque {
-            rep.metric(format!("{key}_torque_err_max"), tq);
-        }
-        rep.metric(format!("{key}_energy_drift_max"), s.energy);
-        rep.metric(format!("{key}_momentum_err_max"), s.momentum);
-        rep.metric(format!("{key}_angular_momentum_err_max"), s.angular);
-        rep.metric(format!("{key}_runs_failed"), s.failed as f64);
-        rep.metric(format!("{key}_runs_unstable"), s.unstable as f64);
-        rep.metric(format!("{key}_fallbacks_total"), s.fallbacks as f64);
-        per_variant.push(s);
-    }
+}
 
-    // Drift.
+/// One correction variant's maxima and counts.
+struct VariantSummary {
+    v: Correction,
+    identity: f64,
+    torque: Option<f64>,
+    energy: f64,
+    momentum: f64,
+    angular: f64,
+    solver_identity: f64,
+    runs: usize,
+    failed: usize,
+    unstable: usize,
+    stopped_unstable: usize,
+    held: f64,
+    fallbacks: u64,
+}
+
+/// The summary of variant `v` and its metrics `<variant>_*`.
+fn variant_summary(
+    rep: &mut CheckReport,
+    v: Correction,
+    ident: &[IdentityRow],
+    runs: &[RunResult],
+    ok_runs: &[&RunResult],
+) -> VariantSummary {
+    let key = variant_key(v);
+    let idr: Vec<&IdentityRow> = ident.iter().filter(|r| r.variant == v).collect();
+    let rr: Vec<&&RunResult> = ok_runs.iter().filter(|r| r.spec.variant == v).collect();
+    let of_v = |r: &&RunResult| r.spec.variant == v;
+    let s = VariantSummary {
+        v,
+        identity: max_of(idr.iter().map(|r| r.err)),
+        torque: idr.iter().filter_map(|r| r.torque_err).reduce(f64::max),
+        energy: max_of(rr.iter().map(|r| r.energy_err)),
+        momentum: max_of(rr.iter().map(|r| r.momentum_err)),
+        angular: max_of(rr.iter().map(|r| r.angular_err)),
+        solver_identity: max_of(rr.iter().map(|r| r.identity_err)),
+        runs: runs.iter().filter(of_v).count(),
+        failed: runs.iter().filter(of_v).filter(|r| stopped_stable(r)).count(),
+        unstable: runs
+            .iter()
+            .filter(of_v)
+            .filter(|r| r.unstable_from.is_some())
+            .count(),
+        stopped_unstable: runs
+            .iter()
+            .filter(of_v)
+            .filter(|r| !r.ok() && r.unstable_from.is_some())
+            .count(),
+        held: max_of(rr.iter().map(|r| r.energy_err_held)),
+        fallbacks: rr.iter().map(|r| r.fallbacks).sum(),
+    };
+    rep.metric(format!("{key}_energy_identity_err_max"), s.identity);
+    if let Some(tq) = s.torque {
+        rep.metric(format!("{key}_torque_err_max"), tq);
+    }
+    rep.metric(format!("{key}_energy_drift_max"), s.energy);
+    rep.metric(format!("{key}_momentum_err_max"), s.momentum);
+    rep.metric(format!("{key}_angular_momentum_err_max"), s.angular);
+    rep.metric(format!("{key}_runs_failed"), s.failed as f64);
+    rep.metric(format!("{key}_runs_unstable"), s.unstable as f64);
+    rep.metric(format!("{key}_fallbacks_total"), s.fallbacks as f64);
+    s
+}
+
+/// The drift study's rows by energy update and its observed orders.
+struct DriftStats<'a> {
+    expl: Vec<&'a DriftRow>,
+    comp: Vec<&'a DriftRow>,
+    /// Drift runs that failed or became unstable.
+    failed: usize,
+    /// Observed order of the explicit update between the two finest dts.
+    order: Option<f64>,
+    /// Every observed order of the explicit update.
+    orders: Vec<f64>,
+    /// Largest energy error of the compatible update.
+    comp_max: f64,
+    /// `(E_end - E_0) / E_0` over its predicted first-order term, explicit update, finest dt.
+    over_predicted: Option<f64>,
+}
+
+/// The metrics of the drift study (`explicit_drift_*`, `compatible_drift_err_max`,
+/// `drift_runs_failed`).
+fn drift_metrics<'a>(rep: &mut CheckReport, drift: &'a [DriftRow]) -> DriftStats<'a> {
     let drift_of = |u: EnergyUpdate| -> Vec<&DriftRow> { drift.iter().filter(|d| d.update == u).collect() };
     let expl = drift_of(EnergyUpdate::Explicit);
     let comp = drift_of(EnergyUpdate::Compatible);
     // A drift run that failed or became unstable (fpm: stability is required; only compatible
     // runs are tested for it) fails the study.
-    let drift_failed = drift
+    let failed = drift
         .iter()
         .filter(|d| !d.run.ok() || d.run.unstable_from.is_some())
         .count();
-    let expl_order = expl.last().and_then(|d| d.order);
-    if let Some(p) = expl_order {
+    let order = expl.last().and_then(|d| d.order);
+    if let Some(p) = order {
         rep.metric("explicit_drift_order", p);
     }
-    let expl_orders: Vec<f64> = expl.iter().filter_map(|d| d.order).collect();
+    let orders: Vec<f64> = expl.iter().filter_map(|d| d.order).collect();
     if let (Some(lo), Some(hi)) = (
-        expl_orders.iter().copied().reduce(f64::min),
-        expl_orders.iter().copied().reduce(f64::max),
+        orders.iter().copied().reduce(f64::min),
+        orders.iter().copied().reduce(f64::max),
     ) {
         rep.metric("explicit_drift_order_min", lo);
         rep.metric("explicit_drift_order_max", hi);
@@ -212,41 +311,59 @@ pub(super) fn build_report(
     rep.metric("explicit_drift_err_finest", expl_fine);
     let comp_max = max_of(comp.iter().map(|d| d.run.energy_err));
     rep.metric("compatible_drift_err_max", comp_max);
-    rep.metric("drift_runs_failed", drift_failed as f64);
-    if let Some(r) = expl
+    rep.metric("drift_runs_failed", failed as f64);
+    let over_predicted = expl
         .last()
         .filter(|d| d.run.ok())
-        .and_then(|d| d.run.predicted_change.map(|p| d.run.energy_change_final / p))
-    {
+        .and_then(|d| d.run.predicted_change.map(|p| d.run.energy_change_final / p));
+    if let Some(r) = over_predicted {
         rep.metric("explicit_drift_over_predicted", r);
     }
-
-    // Pass per target.
-    struct Target {
-        what: String,
-        variants: String,
-        criterion: String,
-        measured: String,
-        pass: Option<bool>,
+    DriftStats {
+        expl,
+        comp,
+        failed,
+        order,
+        orders,
+        comp_max,
+        over_predicted,
     }
-    let mut targets: Vec<Target> = Vec::new();
-    for s in &per_variant {
-        let n = s.v.name();
-        targets.push(Target {
+}
+
+/// One row of the targets table; `pass: None` is reported only.
+struct Target {
+    what: String,
+    variants: String,
+    criterion: String,
+    measured: String,
+    pass: Option<bool>,
+}
+
+/// The targets of one variant: identity (random and solver states), completion, stability,
+/// energy, linear and angular momentum.
+fn variant_targets(s: &VariantSummary) -> Vec<Target> {
+    let n = s.v.name();
+    let at_most = |tol: f64, x: f64| Target {
+        what: String::new(),
+        variants: n.into(),
+        criterion: format!("≤ {}", fmt_num(tol)),
+        measured: fmt_num(x),
+        pass: Some(x <= tol),
+    };
+    // Stability is required of the paper's operator; for the comparison variants it is a
+    // finding (the stability check maps it), and their conservation is judged over the
+    // stable window.
+    let stable_required = s.v == Correction::Fpm;
+    vec![
+        Target {
             what: "semi-discrete identity, random states".into(),
-            variants: n.into(),
-            criterion: format!("≤ {}", fmt_num(IDENTITY_TOL)),
-            measured: fmt_num(s.identity),
-            pass: Some(s.identity <= IDENTITY_TOL),
-        });
-        targets.push(Target {
+            ..at_most(IDENTITY_TOL, s.identity)
+        },
+        Target {
             what: "semi-discrete identity, solver states (every step)".into(),
-            variants: n.into(),
-            criterion: format!("≤ {}", fmt_num(IDENTITY_TOL)),
-            measured: fmt_num(s.solver_identity),
-            pass: Some(s.solver_identity <= IDENTITY_TOL),
-        });
-        targets.push(Target {
+            ..at_most(IDENTITY_TOL, s.solver_identity)
+        },
+        Target {
             what: "runs completed (or stopped only after becoming unstable)".into(),
             variants: n.into(),
             criterion: "all".into(),
@@ -261,12 +378,8 @@ pub(super) fn build_report(
                 format!("{} of {}", s.runs - s.failed, s.runs)
             },
             pass: Some(s.failed == 0),
-        });
-        // Stability is required of the paper's operator; for the comparison variants it is a
-        // finding (the stability check maps it), and their conservation is judged over the
-        // stable window.
-        let stable_required = s.v == Correction::Fpm;
-        targets.push(Target {
+        },
+        Target {
             what: format!(
                 "runs stable (kinetic energy never above E_0 (1 + {}))",
                 fmt_num(UNSTABLE_EXCESS)
@@ -279,29 +392,20 @@ pub(super) fn build_report(
             },
             measured: format!("{} of {}", s.runs - s.unstable, s.runs),
             pass: stable_required.then_some(s.unstable == 0),
-        });
-        targets.push(Target {
+        },
+        Target {
             what: "energy error, compatible runs (stable window)".into(),
-            variants: n.into(),
-            criterion: format!("≤ {}", fmt_num(ENERGY_TOL)),
-            measured: fmt_num(s.energy),
-            pass: Some(s.energy <= ENERGY_TOL),
-        });
-        targets.push(Target {
+            ..at_most(ENERGY_TOL, s.energy)
+        },
+        Target {
             what: "energy error over whole runs, relative to the largest energy held".into(),
-            variants: n.into(),
-            criterion: format!("≤ {}", fmt_num(ENERGY_TOL)),
-            measured: fmt_num(s.held),
-            pass: Some(s.held <= ENERGY_TOL),
-        });
-        targets.push(Target {
+            ..at_most(ENERGY_TOL, s.held)
+        },
+        Target {
             what: "linear momentum error (stable window)".into(),
-            variants: n.into(),
-            criterion: format!("≤ {}", fmt_num(MOMENTUM_TOL)),
-            measured: fmt_num(s.momentum),
-            pass: Some(s.momentum <= MOMENTUM_TOL),
-        });
-        targets.push(Target {
+            ..at_most(MOMENTUM_TOL, s.momentum)
+        },
+        Target {
             what: "angular momentum error (stable window)".into(),
             variants: n.into(),
             criterion: if angular_required(s.v) {
@@ -311,39 +415,63 @@ pub(super) fn build_report(
             },
             measured: fmt_num(s.angular),
             pass: angular_required(s.v).then_some(s.angular <= ANGULAR_TOL),
-        });
-    }
-    let impacts_ok = impacts.iter().all(|r| r.measured());
-    targets.push(Target {
-        what: "plasticity ran in every impact (eps_p_max > 0)".into(),
-        variants: "all".into(),
-        criterion: "> 0".into(),
-        measured: format!("min over impacts {}", fmt_num(eps_p_min)),
-        pass: Some(impacts_ok && !impacts.is_empty() && eps_p_min > 0.0),
-    });
-    targets.push(Target {
-        what: "compatible update at every dt of the drift study".into(),
-        variants: "fpm".into(),
-        criterion: format!("≤ {}", fmt_num(ENERGY_TOL)),
-        measured: fmt_num(comp_max),
-        pass: Some(drift_failed == 0 && comp_max <= ENERGY_TOL),
-    });
-    targets.push(Target {
-        what: "explicit update converges (observed order, finest pair)".into(),
-        variants: "fpm".into(),
-        criterion: format!(
-            "≥ {} (reference: ~2 expected by the issue)",
-            fmt_num(MIN_EXPLICIT_ORDER)
-        ),
-        measured: opt_num(expl_order),
-        pass: Some(expl_order.is_some_and(|p| p >= MIN_EXPLICIT_ORDER)),
-    });
+        },
+    ]
+}
+
+/// The targets over the whole study: plasticity in every impact, the compatible update at
+/// every dt of the drift study, the explicit update's observed order.
+fn study_targets(stats: &RunStats, dr: &DriftStats) -> [Target; 3] {
+    let impacts_ok = stats.impacts.iter().all(|r| r.measured());
+    [
+        Target {
+            what: "plasticity ran in every impact (eps_p_max > 0)".into(),
+            variants: "all".into(),
+            criterion: "> 0".into(),
+            measured: format!("min over impacts {}", fmt_num(stats.eps_p_min)),
+            pass: Some(impacts_ok && !stats.impacts.is_empty() && stats.eps_p_min > 0.0),
+        },
+        Target {
+            what: "compatible update at every dt of the drift study".into(),
+            variants: "fpm".into(),
+            criterion: format!("≤ {}", fmt_num(ENERGY_TOL)),
+            measured: fmt_num(dr.comp_max),
+            pass: Some(dr.failed == 0 && dr.comp_max <= ENERGY_TOL),
+        },
+        Target {
+            what: "explicit update converges (observed order, finest pair)".into(),
+            variants: "fpm".into(),
+            criterion: format!(
+                "≥ {} (reference: ~2 expected by the issue)",
+                fmt_num(MIN_EXPLICIT_ORDER)
+            ),
+            measured: opt_num(dr.order),
+            pass: Some(dr.order.is_some_and(|p| p >= MIN_EXPLICIT_ORDER)),
+        },
+    ]
+}
+
+/// The verdict: pass if no target failed; the line sums up the headline maxima, the unstable
+/// runs per variant and the failed targets.
+fn verdict(
+    rep: &mut CheckReport,
+    runs: &[RunResult],
+    stats: &RunStats,
+    per_variant: &[VariantSummary],
+    dr: &DriftStats,
+    targets: &[Target],
+) {
     let pass = targets.iter().all(|t| t.pass != Some(false));
     let n_fail = targets.iter().filter(|t| t.pass == Some(false)).count();
     let none_ang = per_variant
         .iter()
         .find(|s| s.v == Correction::None)
         .map_or(f64::NAN, |s| s.angular);
+    let unstable: Vec<String> = per_variant
+        .iter()
+        .filter(|s| s.unstable > 0)
+        .map(|s| format!("{} {}", s.unstable, s.v.name()))
+        .collect();
     rep.verdict(
         pass,
         format!(
@@ -351,29 +479,22 @@ pub(super) fn build_report(
              {}, momentum {}, angular momentum {} (fpm/gradient-only; none: {}); explicit drift \
              order {}; {} of {} runs completed{}{}",
             if pass { "PASS" } else { "FAIL" },
-            fmt_num(id_max),
-            fmt_num(solver_id_max),
-            fmt_num(energy_max),
-            fmt_num(mom_max),
-            fmt_num(ang_max),
+            fmt_num(stats.id_max),
+            fmt_num(stats.solver_id_max),
+            fmt_num(stats.energy_max),
+            fmt_num(stats.mom_max),
+            fmt_num(stats.ang_max),
             fmt_num(none_ang),
-            opt_num(expl_order),
-            completed,
+            opt_num(dr.order),
+            stats.completed,
             runs.len(),
-            {
-                let unstable: Vec<String> = per_variant
-                    .iter()
-                    .filter(|s| s.unstable > 0)
-                    .map(|s| format!("{} {}", s.unstable, s.v.name()))
-                    .collect();
-                if unstable.is_empty() {
-                    String::new()
-                } else {
-                    format!(
-                        "; unstable runs (conservation judged up to the onset): {}",
-                        unstable.join(", ")
-                    )
-                }
+            if unstable.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; unstable runs (conservation judged up to the onset): {}",
+                    unstable.join(", ")
+                )
             },
             if n_fail > 0 {
                 format!("; {n_fail} target(s) failed")
@@ -382,15 +503,26 @@ pub(super) fn build_report(
             }
         ),
     );
+}
 
-    // ---- markdown
-    let mut md = String::new();
+/// The opening sentence and the "Definitions" section: identity, runs, errors, drift,
+/// headline metrics.
+fn definitions_md(md: &mut String, plan: &Plan, drift: &[DriftRow]) {
     let _ = writeln!(
         md,
         "Energy and momentum conservation of the variational scheme (METHOD.md §6 \"Variational \
          forces\", §7 \"Time integration\", §15.2)."
     );
     let _ = writeln!(md, "\n## Definitions\n");
+    identity_definition_md(md, plan);
+    runs_definition_md(md, plan);
+    errors_definition_md(md);
+    drift_definition_md(md, plan, drift);
+    headline_metrics_md(md);
+}
+
+/// The definition of the semi-discrete identity and its random states.
+fn identity_definition_md(md: &mut String, plan: &Plan) {
     let _ = writeln!(
         md,
         "- **Semi-discrete identity.** With `F_n = -sum_i V_i V_n sigma_i g_in` (the adjoint of \
@@ -408,6 +540,10 @@ pub(super) fn build_report(
          step of every run (forces `F` and `L(v^(n+1))` of the operator at `x^(n+1)`).",
         plan.id_n[0], plan.id_n[1], plan.id_n[2], plan.id_seeds
     );
+}
+
+/// The definition of the runs of part 2 (cases, materials, variants, steps).
+fn runs_definition_md(md: &mut String, plan: &Plan) {
     let _ = writeln!(
         md,
         "- **Runs.** `vibration`: a free {n}x{n} block (2D; {n3}^3 in 3D), `dx = 1 mm`, \
@@ -450,6 +586,10 @@ pub(super) fn build_report(
         s3v = plan.vib3.1,
         s3i = plan.imp3.2,
     );
+}
+
+/// The definition of a run's errors (energy, momentum, angular momentum, held energy).
+fn errors_definition_md(md: &mut String) {
     let _ = writeln!(
         md,
         "- **Errors of a run** (maxima over `t = 0` and every step): energy \
@@ -467,6 +607,10 @@ pub(super) fn build_report(
          largest equivalent plastic strain at the end of the run. `wall_seconds`: solver setup \
          plus the steps (not the diagnostics)."
     );
+}
+
+/// The definition of the drift study against dt.
+fn drift_definition_md(md: &mut String, plan: &Plan, drift: &[DriftRow]) {
     let _ = writeln!(
         md,
         "- **Drift against dt.** The 2D vibration ({dn}x{dn}, fpm, tensor smoothing, no \
@@ -480,7 +624,10 @@ pub(super) fn build_report(
         dt0 = drift.first().map_or_else(|| "-".into(), |d| fmt_num(d.dt)),
         ds = plan.drift.1,
     );
+}
 
+/// The definition of the headline metrics.
+fn headline_metrics_md(md: &mut String) {
     let _ = writeln!(
         md,
         "- **Headline metrics.** `energy_identity_err_max`: max `e_id` over the random states \
@@ -495,6 +642,10 @@ pub(super) fn build_report(
          runs, unstable steps included (reported); `runs_unstable`, `<variant>_runs_unstable`, \
          `runs_stopped_after_unstable`: counts."
     );
+}
+
+/// The "Targets" section: the targets table and why angular momentum is not required of `none`.
+fn targets_md(md: &mut String, targets: &[Target]) {
     let _ = writeln!(md, "\n## Targets\n");
     let rows: Vec<Vec<String>> = targets
         .iter()
@@ -524,6 +675,10 @@ pub(super) fn build_report(
          its gradient error: it is reported, not required. Linear momentum is exact for every \
          variant (`sum_j V_j g_ij = 0`, closed by the self pair)."
     );
+}
+
+/// The list of runs above a target, if any.
+fn above_targets_md(md: &mut String, ok_runs: &[&RunResult]) {
     let above: Vec<String> = ok_runs
         .iter()
         .filter_map(|r| {
@@ -563,6 +718,10 @@ pub(super) fn build_report(
             above.join("\n")
         );
     }
+}
+
+/// The paragraph on isolated particles and the runs that had them.
+fn isolated_md(md: &mut String, runs: &[RunResult]) {
     let isolated: Vec<String> = runs
         .iter()
         .filter(|r| r.isolated > 0)
@@ -581,6 +740,11 @@ pub(super) fn build_report(
             format!("Runs with isolated particles:\n\n{}", isolated.join("\n"))
         }
     );
+}
+
+/// The paragraph on unstable runs and the list of them (onset, errors up to it and over the
+/// whole run).
+fn unstable_md(md: &mut String, runs: &[RunResult]) {
     let unstable: Vec<String> = runs
         .iter()
         .filter_map(|r| {
@@ -631,6 +795,10 @@ pub(super) fn build_report(
             format!("Unstable runs:\n\n{}", unstable.join("\n"))
         }
     );
+}
+
+/// The table of the diagnosis reruns of the unstable runs, if any.
+fn diagnosis_md(md: &mut String, runs: &[RunResult], diag: &[Diagnosis]) {
     if !diag.is_empty() {
         let _ = writeln!(
             md,
@@ -682,6 +850,10 @@ pub(super) fn build_report(
             &rows,
         ));
     }
+}
+
+/// The count of stable diagnosis reruns per change and what it suggests, if any.
+fn diagnosis_summary_md(md: &mut String, diag: &[Diagnosis]) {
     if !diag.is_empty() {
         let count = |what: &str| -> (usize, usize) {
             let of: Vec<&Diagnosis> = diag.iter().filter(|d| d.what == what).collect();
@@ -709,6 +881,10 @@ pub(super) fn build_report(
             }
         );
     }
+}
+
+/// The list of runs that a guard stopped, if any.
+fn stopped_md(md: &mut String, failed_runs: &[&RunResult]) {
     if !failed_runs.is_empty() {
         let _ = writeln!(
             md,
@@ -717,7 +893,7 @@ pub(super) fn build_report(
              target fails for the variant of a \
              run that stopped while still stable):\n"
         );
-        for r in &failed_runs {
+        for r in failed_runs {
             let _ = writeln!(
                 md,
                 "- {}, {} of {} steps: {}",
@@ -728,7 +904,10 @@ pub(super) fn build_report(
             );
         }
     }
+}
 
+/// The section on the identity on random states: maxima per dimension, set and variant.
+fn identity_md(md: &mut String, ident: &[IdentityRow]) {
     // Identity summary.
     let _ = writeln!(
         md,
@@ -773,7 +952,10 @@ pub(super) fn build_report(
         ],
         &rows,
     ));
+}
 
+/// The section with one row per run of part 2.
+fn runs_md(md: &mut String, runs: &[RunResult]) {
     // Runs summary.
     let _ = writeln!(md, "\n## Runs (compatible energy update)\n");
     let rows: Vec<Vec<String>> = runs
@@ -829,7 +1011,12 @@ pub(super) fn build_report(
         ],
         &rows,
     ));
+}
 
+/// The section on the drift against dt: one row per dt and update, and the note on the
+/// explicit update's order.
+fn drift_md(md: &mut String, drift: &[DriftRow], dr: &DriftStats) {
+    let (expl, expl_order, expl_orders) = (&dr.expl, dr.order, &dr.orders);
     // Drift summary.
     let _ = writeln!(md, "\n## Drift of the energy against dt\n");
     let rows: Vec<Vec<String>> = drift
@@ -873,19 +1060,10 @@ pub(super) fn build_report(
         .filter(|d| d.run.ok())
         .map(|d| d.run.energy_change_final)
         .collect();
-    let ratio = expl
-        .last()
-        .filter(|d| d.run.ok())
-        .and_then(|d| d.run.predicted_change.map(|p| d.run.energy_change_final / p));
+    let ratio = dr.over_predicted;
     let _ = writeln!(
         md,
         "\n{}",
-        explicit_order_note(expl_order, &expl_orders, &signs, ratio)
+        explicit_order_note(expl_order, expl_orders, &signs, ratio)
     );
-    rep.md(md);
-
-    for (name, svg) in plots(runs, &comp, &expl)? {
-        rep.plot(name, svg);
-    }
-    Ok(rep)
 }
