@@ -1,4 +1,5 @@
-//! The `wave_speed` report: the criteria of the verdict, metrics and the Markdown.
+//! The `wave_speed` report: the criteria of the verdict, metrics and the Markdown. One
+//! function per group of criteria and per section of `report.md`.
 
 use std::fmt::Write as _;
 
@@ -7,10 +8,12 @@ use sph_core::operator::Correction;
 use super::plots::{error_plot, work_plot};
 use super::study::{cl_tolerance, max_residual, pair_series_max};
 use super::tables::results_table;
+use super::Geometry::{self, *};
+use super::Smooth::{self, *};
+use super::Solid::{self, *};
 use super::{
-    key, series_label, Criterion, Elastic, Geometry, Outcome, SeriesKey, Smooth, Solid, Study, C0_TOL, CFL,
-    CL_TOL_CAP, CL_TOL_FACTOR, DISCRETE_TOL, ENERGY_TOL, ETA, MIN_ORDER, SLENDERNESS, STRAIN, STRIP_WIDTH,
-    WAVELENGTH,
+    key, series_label, Criterion, Elastic, Outcome, SeriesKey, Study, C0_TOL, CFL, CL_TOL_CAP, CL_TOL_FACTOR,
+    DISCRETE_TOL, ENERGY_TOL, ETA, MIN_ORDER, SLENDERNESS, STRAIN, STRIP_WIDTH, WAVELENGTH,
 };
 use crate::check::{CheckError, CheckReport, Tier};
 use crate::report::{fmt_num, md_table};
@@ -19,19 +22,48 @@ fn opt_num(x: Option<f64>) -> String {
     x.map_or_else(|| "-".to_owned(), fmt_num)
 }
 
+/// The correction names the series keys carry: fpm, gradient-only, none.
+fn names() -> (&'static str, &'static str, &'static str) {
+    (
+        Correction::Fpm.name(),
+        Correction::GradientOnly.name(),
+        Correction::None.name(),
+    )
+}
+
+/// The report: criteria and metrics, the verdict, the Markdown sections, the table, the plots.
 pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, CheckError> {
-    use Geometry::*;
-    use Smooth::*;
-    use Solid::*;
     let mut rep = CheckReport::new("wave_speed", tier);
     rep.energy_norm(sph_core::diagnostics::EnergyNorm::InitialTotal);
-    let fpm = Correction::Fpm.name();
-    let go = Correction::GradientOnly.name();
-    let plain = Correction::None.name();
     let mut crit: Vec<Criterion> = Vec::new();
-    let mut missing: Vec<String> = Vec::new();
+    let missing = headline_criteria(&mut rep, &study, &mut crit);
+    let totals = run_criteria(&mut rep, &study, &mut crit);
+    failure_warnings(&mut rep, &study, &missing);
+    let cmp = comparisons(&mut rep, &study);
+    verdict(&mut rep, &study, &crit, totals.disc_max);
 
-    // ---- headline metrics and criteria
+    let mut md = String::new();
+    method_md(&mut md);
+    materials_md(&mut md);
+    criteria_md(&mut md, &crit);
+    convergence_md(&mut md, &study);
+    let _ = writeln!(md, "\n## Observations\n");
+    dispersion_observations(&mut md, &study, totals.disc_max);
+    variant_observations(&mut md, &study, &cmp);
+    bar_observations(&mut md, &study);
+    totals_observations(&mut md, &study, &totals);
+    rep.md(md);
+
+    rep.table(results_table(&study));
+    plots(&mut rep, &study)?;
+    Ok(rep)
+}
+
+/// The headline series' metrics (error at the finest resolution, observed order) and their
+/// criteria; returns the headline series without a measurement at their finest resolution.
+fn headline_criteria(rep: &mut CheckReport, study: &Study, crit: &mut Vec<Criterion>) -> Vec<String> {
+    let (fpm, go, plain) = names();
+    let mut missing: Vec<String> = Vec::new();
     // (metric prefix, series, is a c_L case, order criterion)
     let headlines: [(&str, SeriesKey, bool, bool); 9] = [
         ("cL", (Line, PaperSteel, fpm, Tensor), true, true),
@@ -88,8 +120,22 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
             });
         }
     }
+    missing
+}
 
-    // The linearised discrete model, energy, smoothing models and fpm vs gradient-only.
+/// The totals over every run that the criteria, the verdict and the observations share.
+struct Totals {
+    /// Largest deviation from the linearised discrete model.
+    disc_max: f64,
+    /// Largest relative energy change over a run.
+    energy_max: f64,
+    /// Correction fallbacks over every run.
+    fallbacks: u64,
+}
+
+/// The criteria over every run (linearised discrete model, energy, every run measured) and
+/// their metrics.
+fn run_criteria(rep: &mut CheckReport, study: &Study, crit: &mut Vec<Criterion>) -> Totals {
     let disc_max = study
         .runs
         .iter()
@@ -128,6 +174,16 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
         required: "0 failed".into(),
         ok: failed.is_empty(),
     });
+    Totals {
+        disc_max,
+        energy_max,
+        fallbacks,
+    }
+}
+
+/// A warning per failed run and per headline series without a measurement.
+fn failure_warnings(rep: &mut CheckReport, study: &Study, missing: &[String]) {
+    let failed: Vec<&Outcome> = study.runs.iter().filter(|r| r.c_measured.is_err()).collect();
     for r in &failed {
         rep.warn(format!(
             "{} at res {}: {}",
@@ -136,54 +192,78 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
             r.c_measured.as_ref().err().cloned().unwrap_or_default()
         ));
     }
-    for m in &missing {
+    for m in missing {
         rep.warn(format!(
             "headline series without a measurement at its finest resolution: {m}"
         ));
     }
+}
 
-    // Pairwise comparisons: tensor vs constant scalar, fpm vs gradient-only (same geometry,
-    // material, resolution).
-    let find = |g: Geometry, s: Solid, c: &str, sm: Smooth, res: usize| {
-        study.runs.iter().find(|r| {
-            r.job.geom == g
-                && r.job.solid == s
-                && r.job.corr.name() == c
-                && r.job.smooth == sm
-                && r.job.res == res
-        })
-    };
-    let pair_max = |a: (&str, Smooth), b: (&str, Smooth), geoms: &[Geometry]| -> Option<f64> {
-        let mut m: Option<f64> = None;
-        for r in &study.runs {
-            if !geoms.contains(&r.job.geom) || r.job.corr.name() != a.0 || r.job.smooth != a.1 {
-                continue;
-            }
-            if let Some(o) = find(r.job.geom, r.job.solid, b.0, b.1, r.job.res) {
-                if let (Ok(x), Ok(y)) = (&r.c_measured, &o.c_measured) {
-                    let d = (x - y).abs() / r.c_exact;
-                    m = Some(m.map_or(d, |v: f64| v.max(d)));
-                }
+/// The run with geometry `g`, material `s`, correction `c`, smoothing `sm` and resolution
+/// `res`, if it was run.
+fn find<'a>(study: &'a Study, g: Geometry, s: Solid, c: &str, sm: Smooth, res: usize) -> Option<&'a Outcome> {
+    study.runs.iter().find(|r| {
+        r.job.geom == g
+            && r.job.solid == s
+            && r.job.corr.name() == c
+            && r.job.smooth == sm
+            && r.job.res == res
+    })
+}
+
+/// Largest `|c_a - c_b| / c_exact` over the pairs of measured runs of variants `a` and `b`
+/// (correction, smoothing) at the same geometry (one of `geoms`), material and resolution.
+fn pair_max(study: &Study, a: (&str, Smooth), b: (&str, Smooth), geoms: &[Geometry]) -> Option<f64> {
+    let mut m: Option<f64> = None;
+    for r in &study.runs {
+        if !geoms.contains(&r.job.geom) || r.job.corr.name() != a.0 || r.job.smooth != a.1 {
+            continue;
+        }
+        if let Some(o) = find(study, r.job.geom, r.job.solid, b.0, b.1, r.job.res) {
+            if let (Ok(x), Ok(y)) = (&r.c_measured, &o.c_measured) {
+                let d = (x - y).abs() / r.c_exact;
+                m = Some(m.map_or(d, |v: f64| v.max(d)));
             }
         }
-        m
-    };
+    }
+    m
+}
+
+/// The pairwise comparisons of variants: tensor vs constant scalar, fpm vs gradient-only
+/// (same geometry, material, resolution).
+struct Comparisons {
+    tensor_vs_scalar: Option<f64>,
+    density_vs_scalar: Option<f64>,
+    fpm_vs_go_lattice: Option<f64>,
+    fpm_vs_go_bar: Option<f64>,
+}
+
+/// The pairwise comparisons and their metrics.
+fn comparisons(rep: &mut CheckReport, study: &Study) -> Comparisons {
+    let (fpm, go, _) = names();
     let all_geoms = [Line, Strip2, Strip3, Bar];
     let lattice_geoms = [Line, Strip2, Strip3];
-    let tensor_vs_scalar = pair_max((fpm, Tensor), (fpm, ConstantScalar), &all_geoms);
-    let density_vs_scalar = pair_max((fpm, DensityScaled), (fpm, ConstantScalar), &all_geoms);
-    let fpm_vs_go_lattice = pair_max((fpm, Tensor), (go, Tensor), &lattice_geoms);
-    let fpm_vs_go_bar = pair_max((fpm, Tensor), (go, Tensor), &[Bar]);
-    if let Some(v) = tensor_vs_scalar {
+    let c = Comparisons {
+        tensor_vs_scalar: pair_max(study, (fpm, Tensor), (fpm, ConstantScalar), &all_geoms),
+        density_vs_scalar: pair_max(study, (fpm, DensityScaled), (fpm, ConstantScalar), &all_geoms),
+        fpm_vs_go_lattice: pair_max(study, (fpm, Tensor), (go, Tensor), &lattice_geoms),
+        fpm_vs_go_bar: pair_max(study, (fpm, Tensor), (go, Tensor), &[Bar]),
+    };
+    if let Some(v) = c.tensor_vs_scalar {
         rep.metric("tensor_vs_constant_max_rel_diff", v);
     }
-    if let Some(v) = fpm_vs_go_lattice {
+    if let Some(v) = c.fpm_vs_go_lattice {
         rep.metric("fpm_vs_gradient_only_lattice_max_rel_diff", v);
     }
-    if let Some(v) = fpm_vs_go_bar {
+    if let Some(v) = c.fpm_vs_go_bar {
         rep.metric("fpm_vs_gradient_only_bar_max_rel_diff", v);
     }
+    c
+}
 
+/// The verdict: pass if every criterion is met; the line sums up the headline errors.
+fn verdict(rep: &mut CheckReport, study: &Study, crit: &[Criterion], disc_max: f64) {
+    let fpm = names().0;
     let pass = crit.iter().all(|c| c.ok);
     let m = |k: &str| rep.metrics.get(k).copied();
     let mut verdict = format!(
@@ -214,9 +294,11 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
         crit.len()
     );
     rep.verdict(pass, verdict);
+}
 
-    // ---- markdown
-    let mut md = String::new();
+/// The "Method" section: the standing mode and its fit, the cases, the lattice and step, the
+/// linearised discrete model.
+fn method_md(md: &mut String) {
     let _ = writeln!(md, "## Method\n");
     let _ = writeln!(
         md,
@@ -271,7 +353,10 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
          this checks the solver's step against the scheme it implements, at every resolution.",
         fmt_num(DISCRETE_TOL)
     );
+}
 
+/// The "Materials and exact speeds" section.
+fn materials_md(md: &mut String) {
     // Materials.
     let _ = writeln!(md, "\n## Materials and exact speeds\n");
     let mut rows = Vec::new();
@@ -312,7 +397,10 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
          GPa`, `nu = 0.43`; METHOD.md §8.6, §13) with the linear EOS; copper is the Taylor-benchmark \
          copper (`E = 117 GPa`, `nu = 0.35`) made purely elastic."
     );
+}
 
+/// The "Pass criteria" section: the tolerances and why, and the criteria table.
+fn criteria_md(md: &mut String, crit: &[Criterion]) {
     // Pass criteria.
     let _ = writeln!(md, "\n## Pass criteria\n");
     let _ = writeln!(
@@ -353,7 +441,11 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
         })
         .collect();
     md.push_str(&md_table(&["criterion", "measured", "required", "met"], &rows));
+}
 
+/// The "Convergence" section: per series the error at each resolution, the observed orders
+/// and the finest run's sign, model deviation and wall time.
+fn convergence_md(md: &mut String, study: &Study) {
     // Convergence per series.
     let _ = writeln!(md, "\n## Convergence\n");
     let _ = writeln!(
@@ -413,15 +505,19 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
         ],
         &rows,
     ));
+}
 
-    // Observations.
-    let _ = writeln!(md, "\n## Observations\n");
-    let obs_line = |md: &mut String, s: String| {
-        let _ = writeln!(md, "- {s}");
-    };
+/// One bullet of the "Observations" section.
+fn obs_line(md: &mut String, s: String) {
+    let _ = writeln!(md, "- {s}");
+}
+
+/// The observations on the 1D dispersion error (fpm) and on plain SPH's long-wave limit.
+fn dispersion_observations(md: &mut String, study: &Study, disc_max: f64) {
+    let (fpm, _, plain) = names();
     if let Some((r, o)) = study.finest(&(Line, PaperSteel, fpm, Tensor)) {
         obs_line(
-            &mut md,
+            md,
             format!(
                 "1D, fpm: error {} at {} ppw ({}), observed order {}. The linearised model \
                  predicts the same speed to {} in every line and strip run, so the error is the \
@@ -443,7 +539,7 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
             }
         }
         obs_line(
-            &mut md,
+            md,
             format!(
                 "Plain SPH (`none`) does not converge to `c_L`: 1D error {} at {} ppw, order {}. \
                  The uncorrected gradient of a linear field on the lattice is not exact \
@@ -459,14 +555,20 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
             ),
         );
     }
+}
+
+/// The observations on the variants: copper against steel, fpm against gradient-only, tensor
+/// against scalar smoothing.
+fn variant_observations(md: &mut String, study: &Study, cmp: &Comparisons) {
+    let fpm = names().0;
     let copper_vs_steel = pair_series_max(
-        &study,
+        study,
         (Line, PaperSteel, fpm, Tensor),
         (Line, Copper, fpm, Tensor),
     );
     if let Some(v) = copper_vs_steel {
         obs_line(
-            &mut md,
+            md,
             format!(
                 "In uniaxial strain the relative error does not depend on the material (copper \
                  against paper steel at equal ppw: largest difference of the relative errors {}): \
@@ -477,9 +579,9 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
             ),
         );
     }
-    if let Some(v) = fpm_vs_go_lattice {
+    if let Some(v) = cmp.fpm_vs_go_lattice {
         obs_line(
-            &mut md,
+            md,
             format!(
                 "On the periodic lattices `fpm` and `gradient-only` give the same speed (largest \
                  difference {} of c): with every neighbourhood symmetric the off-diagonal blocks \
@@ -488,9 +590,9 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
             ),
         );
     }
-    if let Some(v) = fpm_vs_go_bar {
+    if let Some(v) = cmp.fpm_vs_go_bar {
         obs_line(
-            &mut md,
+            md,
             format!(
                 "In the bar, with free surfaces, `fpm` and `gradient-only` differ by up to {} of \
                  c.",
@@ -498,12 +600,13 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
             ),
         );
     }
-    if let Some(v) = tensor_vs_scalar {
-        let extra = density_vs_scalar
+    if let Some(v) = cmp.tensor_vs_scalar {
+        let extra = cmp
+            .density_vs_scalar
             .map(|d| format!(" (density-scaled against constant: {})", fmt_num(d)))
             .unwrap_or_default();
         obs_line(
-            &mut md,
+            md,
             format!(
                 "Tensor and constant scalar smoothing give the same speed to {}{extra}: at a \
                  strain of {} the kernels change by O(strain), so the smoothing model cannot \
@@ -513,9 +616,14 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
             ),
         );
     }
+}
+
+/// The observations on the bar with free surfaces (fpm and plain SPH).
+fn bar_observations(md: &mut String, study: &Study) {
+    let (fpm, _, plain) = names();
     if let Some((r, o)) = study.finest(&(Bar, PaperSteel, fpm, Tensor)) {
         obs_line(
-            &mut md,
+            md,
             format!(
                 "Bar (fpm, tensor): error against the Rayleigh-corrected speed {} at {} across \
                  ({} ppw, {}), order {}; the correction itself is {} of c_0. The error is of the \
@@ -531,16 +639,16 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
                     .map_or("-", |e| if e < 0.0 { "too slow" } else { "too fast" }),
                 opt_num(o),
                 fmt_num(r.c_exact / r.c_reference - 1.0),
-                opt_num(find(Line, PaperSteel, fpm, Tensor, 64).and_then(Outcome::rel_err)),
+                opt_num(find(study, Line, PaperSteel, fpm, Tensor, 64).and_then(Outcome::rel_err)),
                 fmt_num(C0_TOL),
-                fmt_num(max_residual(&study, |j| j.geom == Bar && j.corr == Correction::Fpm)),
-                fmt_num(max_residual(&study, |j| j.geom != Bar)),
+                fmt_num(max_residual(study, |j| j.geom == Bar && j.corr == Correction::Fpm)),
+                fmt_num(max_residual(study, |j| j.geom != Bar)),
             ),
         );
     }
     if let Some((r, _)) = study.finest(&(Bar, PaperSteel, plain, Tensor)) {
         obs_line(
-            &mut md,
+            md,
             format!(
                 "Bar with plain SPH (`none`): error {} at {} across: the uncorrected gradient is \
                  O(1) wrong at the free surfaces.",
@@ -549,13 +657,18 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
             ),
         );
     }
+}
+
+/// The observation on energy and fallbacks, and the line on the number of runs and their
+/// solver time.
+fn totals_observations(md: &mut String, study: &Study, totals: &Totals) {
     obs_line(
-        &mut md,
+        md,
         format!(
             "Energy: largest relative change of kinetic plus internal energy over a run {}; \
              correction fallbacks {}.",
-            fmt_num(energy_max),
-            fallbacks
+            fmt_num(totals.energy_max),
+            totals.fallbacks
         ),
     );
     let total_wall: f64 = study
@@ -570,10 +683,10 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
         study.runs.len(),
         fmt_num(total_wall)
     );
-    rep.md(md);
+}
 
-    // ---- tables and plots
-    rep.table(results_table(&study));
+/// The plots of the error against resolution and against wall time, per group of series.
+fn plots(rep: &mut CheckReport, study: &Study) -> Result<(), CheckError> {
     // Plots: error against resolution and against wall time, per group of series (at most
     // nine series each, so that colours do not repeat).
     type Pick = fn(&SeriesKey) -> bool;
@@ -595,11 +708,11 @@ pub(super) fn build_report(tier: Tier, study: Study) -> Result<CheckReport, Chec
         if !study.series.keys().any(pick) {
             continue;
         }
-        rep.plot(format!("error_vs_ppw_{tag}"), error_plot(&study, title, pick)?);
+        rep.plot(format!("error_vs_ppw_{tag}"), error_plot(study, title, pick)?);
         rep.plot(
             format!("error_vs_wall_{tag}"),
-            work_plot(&study, &format!("Work-precision: {title}"), pick)?,
+            work_plot(study, &format!("Work-precision: {title}"), pick)?,
         );
     }
-    Ok(rep)
+    Ok(())
 }
