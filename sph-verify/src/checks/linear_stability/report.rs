@@ -1,4 +1,4 @@
-//! The Markdown section of the study.
+//! The Markdown section of the study: one function per subsection.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -41,9 +41,29 @@ fn curve_at(b: &BlochResult, dir: usize, kdx: f64) -> Option<(f64, Option<f64>)>
         .map(|p| (p.1, p.2))
 }
 
+/// The metric `k` formatted, "-" if absent.
+fn num(m: &BTreeMap<String, f64>, k: &str) -> String {
+    m.get(k).copied().map_or("-".to_owned(), fmt_num)
+}
+
+/// The Markdown of the study, subsection by subsection.
 pub(super) fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion], tier: Tier) -> String {
-    let num = |k: &str| m.get(k).copied().map_or("-".to_owned(), fmt_num);
     let mut md = String::new();
+    setup_md(&mut md, tier);
+    acceptance_md(&mut md, acc);
+    claims_md(&mut md, st, m);
+    zero_modes_md(&mut md, st);
+    tensile_md(&mut md, st);
+    tensile_bloch_md(&mut md, st);
+    dispersion_md(&mut md, st, m);
+    hourglass_md(&mut md, st);
+    fixed_volume_md(&mut md, st, m);
+    checks_md(&mut md, st, m);
+    md
+}
+
+/// The heading and the setup paragraph (lattices, material, operator, eigen-analysis, tolerances).
+fn setup_md(md: &mut String, tier: Tier) {
     let _ = writeln!(
         md,
         "## Linear stability of the discrete operator (METHOD.md §15.4)\n"
@@ -82,22 +102,48 @@ pub(super) fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion],
         fmt_num(ZERO_TOL),
         fmt_num(NEGATIVE_TOL),
     );
+}
 
-    // ---- acceptance
+/// The "Acceptance" table.
+fn acceptance_md(md: &mut String, acc: &[Criterion]) {
     let _ = writeln!(md, "### Acceptance\n");
     let rows: Vec<Vec<String>> = acc
         .iter()
         .map(|(w, meas, ok)| vec![w.clone(), meas.clone(), yes_no(*ok)])
         .collect();
     md.push_str(&md_table(&["criterion", "measured", "met"], &rows));
+}
 
+/// The table of METHOD.md §10.1's claims on spurious zero-energy modes against the numbers, and
+/// how "agrees" is decided.
+fn claims_md(md: &mut String, st: &Study, m: &BTreeMap<String, f64>) {
     // ---- METHOD.md §10.1 claims
     let _ = writeln!(
         md,
         "\n### METHOD.md §10.1 \"spurious zero-energy modes\" against our numbers\n"
     );
-    let z = Prestress::Zero;
     let mut rows: Vec<Vec<String>> = Vec::new();
+    zero_count_claims(&mut rows, st);
+    nyquist_claim(&mut rows, st, m);
+    jittered_claims(&mut rows, st);
+    stabilised_claim(&mut rows, st);
+    md.push_str(&md_table(&["METHOD.md says", "measured", "agrees"], &rows));
+    let _ = writeln!(
+        md,
+        "\n\"Agrees\" uses: counts exactly; \"exactly zero\" = below 1e-10 and Nyquist share > 0.99; \
+         \"about 1e-5\" = within [1e-6, 1e-4]; \"about 1e-3\" = within [1e-4, 1e-2]. The near-Nyquist \
+         waves are resolved lattice waves whose frequency the particle-collocated gradient underestimates \
+         badly (`omega/(c k)` → 0 towards `k dx = pi`, see the dispersion below), so \"softest physical \
+         mode\" depends on what one calls physical: here, the longest wave the lattice holds (`{}` of the \
+         largest on the 8x8 h = 1.2 dx lattice) is far stiffer than 1e-3; the first mode after the zero \
+         cluster is 1e-3 at h = 1.2 dx on the regular lattice only.",
+        num(m, "acoustic_mode_ratio_fpm")
+    );
+}
+
+/// The claim rows on the count of zero eigenvalues of the 8x8 lattice, per h.
+fn zero_count_claims(rows: &mut Vec<Vec<String>>, st: &Study) {
+    let z = Prestress::Zero;
     for eta in ETAS {
         let counts: Vec<(Variant, usize)> = [Variant::Fpm, Variant::GradientOnly, Variant::None]
             .iter()
@@ -114,6 +160,11 @@ pub(super) fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion],
             yes_no(counts.len() == 3 && counts.iter().all(|(_, n)| *n == 8)),
         ]);
     }
+}
+
+/// The claim row on the odd-even (Nyquist) pattern's zero corrected gradient.
+fn nyquist_claim(rows: &mut Vec<Vec<String>>, st: &Study, m: &BTreeMap<String, f64>) {
+    let z = Prestress::Zero;
     let grad = m.get("zero_mode_gradient_ratio_max").copied();
     let share = st
         .cases
@@ -135,6 +186,12 @@ pub(super) fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion],
         ),
         yes_no(grad.is_some_and(|g| g < 1e-10) && share > 0.99),
     ]);
+}
+
+/// The claim rows on the near-zero modes of the jittered lattice against the softest physical
+/// mode.
+fn jittered_claims(rows: &mut Vec<Vec<String>>, st: &Study) {
+    let z = Prestress::Zero;
     if let Some(c) = st.case(2, 8, 1.5, true, Variant::Fpm, z) {
         rows.push(vec![
             "jittered ±0.2 dx, h = 1.5 dx: near-zero ones, about 1e-5 of the largest eigenvalue".into(),
@@ -168,6 +225,11 @@ pub(super) fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion],
             yes_no((1e-4..=1e-2).contains(&c.after_cluster)),
         ]);
     }
+}
+
+/// The claim row on the hourglass stabilisation.
+fn stabilised_claim(rows: &mut Vec<Vec<String>>, st: &Study) {
+    let z = Prestress::Zero;
     if let Some(c) = st.case(2, 8, 1.2, false, Variant::FpmStabilised, z) {
         let fl = st.bloch(2, 1.2, Variant::Fpm, z).map(|b| b.long_wave.0);
         let sl = st.bloch(2, 1.2, Variant::FpmStabilised, z).map(|b| b.long_wave.0);
@@ -184,19 +246,11 @@ pub(super) fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion],
             yes_no(c.spurious == 0),
         ]);
     }
-    md.push_str(&md_table(&["METHOD.md says", "measured", "agrees"], &rows));
-    let _ = writeln!(
-        md,
-        "\n\"Agrees\" uses: counts exactly; \"exactly zero\" = below 1e-10 and Nyquist share > 0.99; \
-         \"about 1e-5\" = within [1e-6, 1e-4]; \"about 1e-3\" = within [1e-4, 1e-2]. The near-Nyquist \
-         waves are resolved lattice waves whose frequency the particle-collocated gradient underestimates \
-         badly (`omega/(c k)` → 0 towards `k dx = pi`, see the dispersion below), so \"softest physical \
-         mode\" depends on what one calls physical: here, the longest wave the lattice holds (`{}` of the \
-         largest on the 8x8 h = 1.2 dx lattice) is far stiffer than 1e-3; the first mode after the zero \
-         cluster is 1e-3 at h = 1.2 dx on the regular lattice only.",
-        num("acoustic_mode_ratio_fpm")
-    );
+}
 
+/// The table of spurious zero-energy modes (unstressed), per lattice, h and variant.
+fn zero_modes_md(md: &mut String, st: &Study) {
+    let z = Prestress::Zero;
     // ---- zero modes
     let _ = writeln!(md, "\n### Spurious zero-energy modes (unstressed)\n");
     let _ = writeln!(
@@ -248,7 +302,11 @@ pub(super) fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion],
         ],
         &rows,
     ));
+}
 
+/// The table of negative eigenvalues under pre-stress, per lattice, h and variant.
+fn tensile_md(md: &mut String, st: &Study) {
+    let z = Prestress::Zero;
     // ---- tensile instability
     let _ = writeln!(
         md,
@@ -316,6 +374,11 @@ pub(super) fn markdown(st: &Study, m: &BTreeMap<String, f64>, acc: &[Criterion],
         ],
         &rows,
     ));
+}
+
+/// The Bloch table of the infinite lattice under pre-stress and which waves are unstable.
+fn tensile_bloch_md(md: &mut String, st: &Study) {
+    let z = Prestress::Zero;
     let _ = writeln!(
         md,
         "\nThe infinite regular lattice (Bloch analysis on a {}-particle-per-side box, larger than the `6 h` \
@@ -379,7 +442,11 @@ The unstable waves are the (near-)zero-energy ones: the Nyquist points `(pi, 0)`
          (`~-2e-11`): its odd neighbours sit at `q = 2/3`, the inflection point of the cubic spline, and \
          `q = 2`, where Swegle's criterion `sigma W''` vanishes."
     );
+}
 
+/// The dispersion table against the continuum (unstressed) and its reading.
+fn dispersion_md(md: &mut String, st: &Study, m: &BTreeMap<String, f64>) {
+    let z = Prestress::Zero;
     // ---- dispersion
     let _ = writeln!(md, "\n### Dispersion against the continuum (unstressed)\n");
     let _ = writeln!(
@@ -435,10 +502,15 @@ The unstable waves are the (near-)zero-energy ones: the Nyquist points `(pi, 0)`
          `(k h)^2`); plain SPH (`none`) does not converge to `c` (its gradient is not normalised: {} at \
          h = 1.2 dx). All variants fall to `omega = 0` at the Nyquist points. On jittered lattices the \
          eigenvectors are projected on the lattice's plane waves (plot `linear_stability_jittered_modes_*`).",
-        num("long_wave_cL_rel_err_fpm"),
-        num("long_wave_cL_rel_err_none")
+        num(m, "long_wave_cL_rel_err_fpm"),
+        num(m, "long_wave_cL_rel_err_none")
     );
+}
 
+/// The hourglass-control table: per coefficient and h, spurious modes, softest eigenvalue,
+/// negative eigenvalues, long-wave error, shear ratio.
+fn hourglass_md(md: &mut String, st: &Study) {
+    let z = Prestress::Zero;
     // ---- hourglass control
     let _ = writeln!(md, "\n### Hourglass control (`sph_core::hourglass`)\n");
     let _ = writeln!(
@@ -496,7 +568,12 @@ The unstable waves are the (near-)zero-energy ones: the Nyquist points `(pi, 0)`
         ],
         &rows,
     ));
+}
 
+/// The sensitivity to fixed volumes: negative eigenvalues and long-wave shifts against the
+/// continuum.
+fn fixed_volume_md(md: &mut String, st: &Study, m: &BTreeMap<String, f64>) {
+    let z = Prestress::Zero;
     // ---- fixed volumes
     let _ = writeln!(md, "\n### Sensitivity: volumes held fixed\n");
     let _ = writeln!(
@@ -567,11 +644,15 @@ The unstable waves are the (near-)zero-energy ones: the Nyquist points `(pi, 0)`
         md,
         "\nfpm matches the continuum: shift {} with fixed volumes against {}, {} with continuity volumes \
          against 0 (h = 1.2 dx, tension). `none` misses both: its gradient is not linearly consistent.",
-        num("prestress_long_wave_shift_fpm_fixed_volume"),
+        num(m, "prestress_long_wave_shift_fpm_fixed_volume"),
         fmt_num(fixed_volume_shift_continuum()),
-        num("prestress_long_wave_shift_fpm"),
+        num(m, "prestress_long_wave_shift_fpm"),
     );
+}
 
+/// The checks of the analysis itself (finite differences, Bloch, symmetry, fallbacks, cost) and
+/// the list of tables.
+fn checks_md(md: &mut String, st: &Study, m: &BTreeMap<String, f64>) {
     // ---- checks of the analysis
     let assembly: f64 = st.cases.iter().map(|c| c.assembly_s).sum();
     let eigen: f64 = st.cases.iter().map(|c| c.eigen_s).sum();
@@ -589,10 +670,10 @@ The unstable waves are the (near-)zero-energy ones: the Nyquist points `(pi, 0)`
          - imaginary part of the Bloch matrix (centrosymmetric lattice): ≤ {} of its real part;\n\
          - correction fallbacks at `x0`: {fallbacks};\n\
          - {} eigen-analyses ({} s assembling `K`, {} s eigen-solving), {} Bloch analyses ({} s).\n",
-        num("fd_vs_analytic_max"),
-        num("bloch_vs_full_max"),
-        num("stiffness_asymmetry_unstressed_max"),
-        num("stiffness_asymmetry_fpm_tension"),
+        num(m, "fd_vs_analytic_max"),
+        num(m, "bloch_vs_full_max"),
+        num(m, "stiffness_asymmetry_unstressed_max"),
+        num(m, "stiffness_asymmetry_fpm_tension"),
         fmt_num(imag),
         st.cases.len(),
         fmt_num(assembly),
@@ -606,5 +687,4 @@ The unstable waves are the (near-)zero-energy ones: the Nyquist points `(pi, 0)`
          `linear_stability_dispersion.csv`, `linear_stability_modes.csv` (plane-wave projection of every \
          mode of the 2D unstressed fpm analyses)."
     );
-    md
 }
