@@ -461,6 +461,17 @@ impl CheckReport {
         self
     }
 
+    /// One metric per measured criterion (its name, its value), as the declarative studies
+    /// ([`crate::study`]) report them; an unmeasured criterion has none.
+    pub fn criteria_metrics(&mut self, criteria: &[crate::study::Criterion]) -> &mut Self {
+        for c in criteria {
+            if let Some(v) = c.value {
+                self.metric(c.name.clone(), v);
+            }
+        }
+        self
+    }
+
     /// Add a table.
     pub fn table(&mut self, table: Table) -> &mut Self {
         self.tables.push(table);

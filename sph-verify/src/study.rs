@@ -92,6 +92,15 @@ pub fn all_required_met(criteria: &[Criterion]) -> bool {
     any
 }
 
+/// Names of the required criteria that are not met (the "not met" list of a verdict).
+pub fn unmet_required(criteria: &[Criterion]) -> Vec<String> {
+    criteria
+        .iter()
+        .filter(|c| c.weight == Weight::Required && !c.met())
+        .map(|c| c.name.clone())
+        .collect()
+}
+
 /// The criteria as a Markdown table (name, kind, what, value, tolerance, outcome).
 pub fn criteria_table(criteria: &[Criterion]) -> String {
     let rows: Vec<Vec<String>> = criteria

@@ -37,7 +37,7 @@ use sph_core::scene::{Scene, SmoothingKind};
 use crate::check::{Cell, Check, CheckContext, CheckError, CheckReport, Table, Tier};
 use crate::format::{fmt_num, md_table};
 use crate::plot::{self, Series};
-use crate::study::{all_required_met, criteria_table, Criterion, Weight};
+use crate::study::{all_required_met, criteria_table, unmet_required, Criterion, Weight};
 
 /// Energy-budget error bound `|E - E0| / K0` of every run (round-off).
 pub const ENERGY_TOL: f64 = 1e-12;
@@ -498,17 +498,9 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) -> Che
     rep.energy_norm(EnergyNorm::InitialKinetic);
     let models = model_results(plan, runs, refs);
     let crit = criteria(plan, runs, &models);
-    for c in &crit {
-        if let Some(v) = c.value {
-            rep.metric(c.name.clone(), v);
-        }
-    }
+    rep.criteria_metrics(&crit);
     let pass = all_required_met(&crit);
-    let unmet: Vec<String> = crit
-        .iter()
-        .filter(|c| c.weight == Weight::Required && !c.met())
-        .map(|c| c.name.clone())
-        .collect();
+    let unmet = unmet_required(&crit);
     let headline = models
         .iter()
         .filter(|m| m.stabilised)
