@@ -1,4 +1,5 @@
-//! The `impact_rz` report: Markdown, CSV and plots, generated from the rows.
+//! The `impact_rz` report: Markdown, CSV and plots, generated from the rows; one function
+//! per part of the report.
 
 use super::*;
 
@@ -8,21 +9,33 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
     rep.energy_norm(sph_core::diagnostics::EnergyNorm::InitialKinetic);
     let seqs = sequences(plan, runs);
     let crit = criteria(plan, runs, &seqs);
-    for c in &crit {
-        if let Some(v) = c.value {
-            rep.metric(c.name.clone(), v);
-        }
-    }
+    rep.criteria_metrics(&crit);
     let claims = claims(runs);
-    let pass = all_required_met(&crit);
-    let unmet: Vec<String> = crit
-        .iter()
-        .filter(|c| c.weight == Weight::Required && !c.met())
-        .map(|c| c.name.clone())
-        .collect();
+    verdict(&mut rep, plan, runs, &seqs, &crit);
+    sequence_metrics(&mut rep, runs, &seqs);
     let failed = runs.iter().filter(|(_, r)| r.error.is_some()).count();
-    let e_max = runs.iter().map(|(_, r)| r.energy_err).fold(0.0, f64::max);
-    // Headline: the scalar's finest geometry per speed, with the largest last change.
+    rep.metric(
+        "claims_supported",
+        claims.iter().filter(|c| c[4].starts_with("yes")).count() as f64,
+    );
+    rep.metric("claims_total", claims.len() as f64);
+    rep.metric("runs_total", runs.len() as f64);
+    rep.metric("runs_failed", failed as f64);
+
+    intro_md(&mut rep, plan);
+    rep.md("## Criteria\n");
+    rep.md(criteria_table(&crit));
+    refinement_md(&mut rep, &seqs);
+    claims_md(&mut rep, &claims);
+    runs_md(&mut rep, runs);
+    rep.table(runs_table(runs));
+    plots(&mut rep, plan, runs);
+    rep
+}
+
+/// The headline of the verdict: per sequence (the scalar's only, when judged) the finest
+/// geometry and its largest last change.
+fn headline(plan: &Plan, runs: &[(Job, Row)], seqs: &[Sequence]) -> String {
     let headline: Vec<String> =
         seqs.iter()
             .filter(|s| s.smoothing == SmoothingKind::ConstantScalar || !plan.judge)
@@ -62,7 +75,16 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
                 }
             })
             .collect();
-    let headline = headline.join("; ");
+    headline.join("; ")
+}
+
+/// The verdict: every required criterion met; smoke test below the judged tiers.
+fn verdict(rep: &mut CheckReport, plan: &Plan, runs: &[(Job, Row)], seqs: &[Sequence], crit: &[Criterion]) {
+    let pass = all_required_met(crit);
+    let unmet = unmet_required(crit);
+    let failed = runs.iter().filter(|(_, r)| r.error.is_some()).count();
+    let e_max = runs.iter().map(|(_, r)| r.energy_err).fold(0.0, f64::max);
+    let headline = headline(plan, runs, seqs);
     let base = format!(
         "{} of {} runs completed, energy error max {}",
         runs.len() - failed,
@@ -81,7 +103,12 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
     if !plan.judge {
         rep.smoke_test();
     }
-    for s in &seqs {
+}
+
+/// The metrics of each sequence: finest N, the finest level's geometry, observed order and
+/// Richardson estimate.
+fn sequence_metrics(rep: &mut CheckReport, runs: &[(Job, Row)], seqs: &[Sequence]) {
+    for s in seqs {
         let key = format!("v{}_{}", s.v, smoothing_name(s.smoothing));
         rep.metric(
             format!("{key}_finest_n"),
@@ -107,15 +134,10 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
             }
         }
     }
-    rep.metric(
-        "claims_supported",
-        claims.iter().filter(|c| c[4].starts_with("yes")).count() as f64,
-    );
-    rep.metric("claims_total", claims.len() as f64);
-    rep.metric("runs_total", runs.len() as f64);
-    rep.metric("runs_failed", failed as f64);
+}
 
-    // ---- text ----
+/// The opening paragraphs: the problem and its metrics, the pass criterion, the levels.
+fn intro_md(rep: &mut CheckReport, plan: &Plan) {
     rep.md(format!(
         "The paper's steel cylinder (radius R0 = 38 um, length 190 um) hits a free-standing \
          steel plate 64 um thick end-on, in the axisymmetric geometry the paper modelled \
@@ -169,13 +191,15 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
          (dx = 0.59 um), tensor N = 32, and 200 m/s scalar N = 32, tensor N = 16.\n",
         levels.join("; ")
     ));
-    rep.md("## Criteria\n");
-    rep.md(criteria_table(&crit));
+}
 
+/// The "Refinement of the geometry" table: per sequence and quantity the finest value, order,
+/// Richardson estimate and last change.
+fn refinement_md(rep: &mut CheckReport, seqs: &[Sequence]) {
     rep.md("\n## Refinement of the geometry\n");
     let opt = |x: Option<f64>| x.map_or_else(|| "n/a".into(), fmt_num);
     let mut rows_md = Vec::new();
-    for s in &seqs {
+    for s in seqs {
         for ((q, _), r) in GEOMETRY.iter().zip(&s.refinements) {
             rows_md.push(vec![
                 s.v.to_string(),
@@ -204,7 +228,10 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
         ],
         &rows_md,
     ));
+}
 
+/// The section on the paper's claims and its summary.
+fn claims_md(rep: &mut CheckReport, claims: &[[String; 6]]) {
     rep.md("\n## The paper's claims against our numbers\n");
     rep.md(
         "At the finest N where both the scalar and the tensor run completed (rules as in check \
@@ -221,8 +248,10 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
         claims.iter().filter(|c| c[4].starts_with("yes")).count(),
         claims.len()
     ));
+}
 
-    rep.md("\n## Runs\n");
+/// `runs.csv`: one row per run (cost, geometry, particle-scale metrics, energy, status).
+fn runs_table(runs: &[(Job, Row)]) -> Table {
     let header = [
         "speed",
         "smoothing",
@@ -252,7 +281,6 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
         "status",
     ];
     let mut table = Table::new("runs", &header);
-    let mut md_rows = Vec::new();
     for (j, r) in runs {
         let ok = r.error.is_none();
         let num = |x: f64| if ok { Cell::from(x) } else { Cell::from("failed") };
@@ -286,6 +314,18 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
             r.dt_min.into(),
             status.clone().into(),
         ]);
+    }
+    table
+}
+
+/// The "Runs" section: one row per run.
+fn runs_md(rep: &mut CheckReport, runs: &[(Job, Row)]) {
+    rep.md("\n## Runs\n");
+    let mut md_rows = Vec::new();
+    for (j, r) in runs {
+        let ok = r.error.is_none();
+        let status = r.error.clone().unwrap_or_else(|| "ok".into());
+        let m = &r.m;
         let f = |x: f64| if ok { fmt_num(x) } else { "failed".into() };
         md_rows.push(vec![
             j.v.to_string(),
@@ -333,9 +373,10 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
         ],
         &md_rows,
     ));
-    rep.table(table);
+}
 
-    // Plots: each geometry metric against N, one line per speed and smoothing; the cost.
+/// The plots: each geometry metric against N, one line per speed and smoothing; the cost.
+fn plots(rep: &mut CheckReport, plan: &Plan, runs: &[(Job, Row)]) {
     let series = |q: &dyn Fn(&Job, &Row) -> f64| -> Vec<Series> {
         plan.levels
             .iter()
@@ -373,5 +414,4 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
         "steps_vs_n",
         plot::loglog("Impact RZ: steps to the end time", "R0 / dx", "steps", &s),
     );
-    rep
 }
