@@ -45,6 +45,8 @@ fn judge(r: &Outcome) -> Vec<String> {
     failures
 }
 
+/// The report: per-case metrics and judgement at the finest resolution, the verdict, the
+/// Markdown sections, the plots and the tables.
 pub(super) fn build_report(
     tier: Tier,
     plan: &Plan,
@@ -58,8 +60,73 @@ pub(super) fn build_report(
     let hi = cases.iter().position(|c| *c == HEADLINE).unwrap_or(0);
     let mut failures: Vec<String> = Vec::new();
     let mut not_judged: Vec<String> = Vec::new();
+    let finest_runs = finest_metrics(
+        &mut rep,
+        plan,
+        cases,
+        exacts,
+        runs,
+        hi,
+        &mut failures,
+        &mut not_judged,
+    );
+    failures.extend(coarse_failures(plan, runs));
+    let (energy_max, momentum_max, symmetry_max) = conservation_metrics(&mut rep, runs);
+    let pass = failures.is_empty();
+    verdict(&mut rep, plan, &finest_runs, hi, pass, &failures, &not_judged);
 
-    // ---- metrics and pass criteria (baseline runs at the finest resolution of each case)
+    let mut md = String::new();
+    intro_md(&mut md, plan, cases, elapsed);
+    exact_md(&mut md, cases, exacts);
+    finest_md(&mut md, cases, exacts, &finest_runs);
+    convergence_md(&mut md, cases, runs);
+    if !plan.variants.is_empty() {
+        variants_md(&mut md, plan, runs, hi);
+    }
+    acceptance_md(
+        &mut md,
+        pass,
+        &failures,
+        &not_judged,
+        energy_max,
+        momentum_max,
+        symmetry_max,
+    );
+    md.push_str(
+        "## What the plots show\n\nProfiles at t2 (right plate, x from the interface; the exact solution as a \
+         step line): the whole plate at the finest resolution, and the two waves at every \
+         resolution. Errors against dx and against wall time (log-log), per case.\n\n",
+    );
+    rep.md(md);
+
+    profile_plots(&mut rep, cases, exacts, runs, &finest_runs)?;
+    if !plan.variants.is_empty() {
+        variants_plot(&mut rep, plan, exacts, runs, hi)?;
+    }
+    for (ci, case) in cases.iter().enumerate() {
+        let (a, b) = error_plots(case, &baseline_runs(runs, ci))?;
+        rep.plot(format!("error_vs_dx_{}", case.key()), a);
+        rep.plot(format!("error_vs_time_{}", case.key()), b);
+    }
+    rep.md(derivation_markdown());
+    rep.table(results_table(runs));
+    rep.table(exact_table(cases, exacts));
+    Ok(rep)
+}
+
+/// Metrics and judgement of each case's baseline run at its finest resolution (failures and
+/// unresolved HEL plateaus into `failures`, `not_judged`); returns those runs by case.
+#[allow(clippy::too_many_arguments)]
+fn finest_metrics<'a>(
+    rep: &mut CheckReport,
+    plan: &Plan,
+    cases: &[Case],
+    exacts: &[Exact],
+    runs: &'a [Outcome],
+    hi: usize,
+    failures: &mut Vec<String>,
+    not_judged: &mut Vec<String>,
+) -> Vec<Option<&'a Outcome>> {
     let mut finest_runs: Vec<Option<&Outcome>> = Vec::new();
     for (ci, case) in cases.iter().enumerate() {
         let key = case.key();
@@ -107,7 +174,12 @@ pub(super) fn build_report(
             rep.metric("headline_wall_seconds", r.wall_seconds);
         }
     }
-    // Failed runs at coarser resolutions are failures too (a run must not blow up).
+    finest_runs
+}
+
+/// Failed baseline runs at coarser resolutions: failures too (a run must not blow up).
+fn coarse_failures(plan: &Plan, runs: &[Outcome]) -> Vec<String> {
+    let mut failures = Vec::new();
     for r in runs.iter().filter(|r| r.error.is_some()) {
         if r.job.variant == Variant::BASELINE && r.job.n != plan.finest(r.job.ci) {
             failures.push(format!(
@@ -118,6 +190,11 @@ pub(super) fn build_report(
             ));
         }
     }
+    failures
+}
+
+/// The largest energy, momentum and symmetry errors over the completed runs, and their metrics.
+fn conservation_metrics(rep: &mut CheckReport, runs: &[Outcome]) -> (f64, f64, f64) {
     let fin_ok = |f: fn(&Outcome) -> f64| {
         runs.iter()
             .filter(|r| r.error.is_none())
@@ -130,8 +207,20 @@ pub(super) fn build_report(
     rep.metric("energy_rel_err_max", energy_max);
     rep.metric("momentum_rel_err_max", momentum_max);
     rep.metric("symmetry_rel_err_max", symmetry_max);
-    let pass = failures.is_empty();
+    (energy_max, momentum_max, symmetry_max)
+}
 
+/// The verdict: the headline case's errors, the worst speed and judged plateau errors over all
+/// cases, the unjudged HEL plateaus and the failures.
+fn verdict(
+    rep: &mut CheckReport,
+    plan: &Plan,
+    finest_runs: &[Option<&Outcome>],
+    hi: usize,
+    pass: bool,
+    failures: &[String],
+    not_judged: &[String],
+) {
     let worst = |pred: &dyn Fn(&str) -> bool, judged_only: bool| -> f64 {
         finest_runs
             .iter()
@@ -189,31 +278,17 @@ pub(super) fn build_report(
             }
         ),
     );
+}
 
-    let mut md = String::new();
-    intro_md(&mut md, plan, cases, elapsed);
-    exact_md(&mut md, cases, exacts);
-    finest_md(&mut md, cases, exacts, &finest_runs);
-    convergence_md(&mut md, cases, runs);
-    if !plan.variants.is_empty() {
-        variants_md(&mut md, plan, runs, hi);
-    }
-    acceptance_md(
-        &mut md,
-        pass,
-        &failures,
-        &not_judged,
-        energy_max,
-        momentum_max,
-        symmetry_max,
-    );
-    md.push_str(
-        "## What the plots show\n\nProfiles at t2 (right plate, x from the interface; the exact solution as a \
-         step line): the whole plate at the finest resolution, and the two waves at every \
-         resolution. Errors against dx and against wall time (log-log), per case.\n\n",
-    );
-    rep.md(md);
-
+/// The profile plots of each case: the whole plate at the finest resolution and the two waves
+/// at every resolution.
+fn profile_plots(
+    rep: &mut CheckReport,
+    cases: &[Case],
+    exacts: &[Exact],
+    runs: &[Outcome],
+    finest_runs: &[Option<&Outcome>],
+) -> Result<(), CheckError> {
     let by_n = |r: &Outcome| format!("SPH N = {}", r.job.n);
     for (ci, case) in cases.iter().enumerate() {
         let rs = baseline_runs(runs, ci);
@@ -236,28 +311,29 @@ pub(super) fn build_report(
         )?;
         rep.plot(format!("profile_zoom_{}", case.key()), svg);
     }
-    if !plan.variants.is_empty() {
-        let mut vr: Vec<&Outcome> = runs
-            .iter()
-            .filter(|r| r.job.ci == hi && r.job.n == plan.variant_n)
-            .collect();
-        vr.sort_by_key(|r| r.job.variant != Variant::BASELINE);
-        let svg = profile_plot(
-            &exacts[hi],
-            &vr,
-            &format!("{}, N = {}: method variants", HEADLINE.key(), plan.variant_n),
-            true,
-            &|r: &Outcome| r.job.variant.name(),
-        )?;
-        rep.plot(format!("profile_zoom_variants_{}", HEADLINE.key()), svg);
-    }
-    for (ci, case) in cases.iter().enumerate() {
-        let (a, b) = error_plots(case, &baseline_runs(runs, ci))?;
-        rep.plot(format!("error_vs_dx_{}", case.key()), a);
-        rep.plot(format!("error_vs_time_{}", case.key()), b);
-    }
-    rep.md(derivation_markdown());
-    rep.table(results_table(runs));
-    rep.table(exact_table(cases, exacts));
-    Ok(rep)
+    Ok(())
+}
+
+/// The profile plot of the method variants of the headline case.
+fn variants_plot(
+    rep: &mut CheckReport,
+    plan: &Plan,
+    exacts: &[Exact],
+    runs: &[Outcome],
+    hi: usize,
+) -> Result<(), CheckError> {
+    let mut vr: Vec<&Outcome> = runs
+        .iter()
+        .filter(|r| r.job.ci == hi && r.job.n == plan.variant_n)
+        .collect();
+    vr.sort_by_key(|r| r.job.variant != Variant::BASELINE);
+    let svg = profile_plot(
+        &exacts[hi],
+        &vr,
+        &format!("{}, N = {}: method variants", HEADLINE.key(), plan.variant_n),
+        true,
+        &|r: &Outcome| r.job.variant.name(),
+    )?;
+    rep.plot(format!("profile_zoom_variants_{}", HEADLINE.key()), svg);
+    Ok(())
 }
