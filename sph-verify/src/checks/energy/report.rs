@@ -32,6 +32,7 @@ fn stopped_stable(r: &RunResult) -> bool {
     !r.ok() && r.unstable_from.is_none()
 }
 
+/// The report: tables, metrics, targets and verdict, then the Markdown sections and the plots.
 pub(super) fn build_report(
     tier: Tier,
     plan: &Plan,
