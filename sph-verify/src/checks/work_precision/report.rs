@@ -12,7 +12,7 @@ use super::{
 use crate::check::{Cell, CheckReport, Table, Tier};
 use crate::format::{fmt_num, md_table};
 use crate::plot::{self, Series};
-use crate::study::{all_required_met, criteria_table, Criterion, Weight};
+use crate::study::{all_required_met, criteria_table, unmet_required, Criterion, Weight};
 
 const PROBLEMS: [Problem; 2] = [Problem::Taylor, Problem::Impact800];
 
@@ -179,11 +179,7 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
     rep.energy_norm(EnergyNorm::InitialKinetic);
     let results: Vec<ProblemResult> = PROBLEMS.iter().map(|&p| problem_result(plan, p, runs)).collect();
     let crit = criteria(plan, runs, &results);
-    for k in &crit {
-        if let Some(v) = k.value {
-            rep.metric(k.name.clone(), v);
-        }
-    }
+    rep.criteria_metrics(&crit);
     let scores = scores(&results);
     let recommended = scores
         .iter()
@@ -212,11 +208,7 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
 
 fn verdict(rep: &mut CheckReport, plan: &Plan, crit: &[Criterion], recommended: Option<(&Config, f64)>) {
     let pass = all_required_met(crit);
-    let unmet: Vec<String> = crit
-        .iter()
-        .filter(|c| c.weight == Weight::Required && !c.met())
-        .map(|c| c.name.clone())
-        .collect();
+    let unmet = unmet_required(crit);
     let rec = recommended.map_or_else(
         || "no setting has a run within every budget".to_string(),
         |(c, s)| {
