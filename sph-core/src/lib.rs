@@ -16,6 +16,7 @@
 #![warn(missing_docs)]
 
 pub mod contact;
+pub mod decomp;
 pub mod diagnostics;
 pub mod domain;
 pub mod geometry;
