@@ -38,6 +38,12 @@ pub fn morton_keys<const D: usize>(x: &[Vect<D>]) -> Vec<u64> {
         lo = lo.inf(p);
         hi = hi.sup(p);
     }
+    morton_keys_in(x, &lo, &hi)
+}
+
+/// Morton key of every position, quantised on the box `lo..hi` (positions outside it are
+/// clamped to its faces): a decomposed run quantises every rank's particles on one box.
+pub fn morton_keys_in<const D: usize>(x: &[Vect<D>], lo: &Vect<D>, hi: &Vect<D>) -> Vec<u64> {
     let bits: u32 = match D {
         1 => 63,
         2 => 31,
@@ -60,8 +66,20 @@ pub fn morton_keys<const D: usize>(x: &[Vect<D>]) -> Vec<u64> {
 /// The permutation that sorts positions along the Morton curve (ties by index, so the order
 /// is deterministic). `perm[k]` is the old index of the particle placed at `k`.
 pub fn morton_order<const D: usize>(x: &[Vect<D>]) -> Vec<usize> {
-    let keys = morton_keys(x);
-    let mut perm: Vec<usize> = (0..x.len()).collect();
+    order_of(&morton_keys(x))
+}
+
+/// [`morton_order`] with keys quantised on the box `lo..hi` ([`morton_keys_in`]).
+pub fn morton_order_in<const D: usize>(x: &[Vect<D>], lo: &Vect<D>, hi: &Vect<D>) -> Vec<usize> {
+    if x.is_empty() {
+        return Vec::new();
+    }
+    order_of(&morton_keys_in(x, lo, hi))
+}
+
+/// The permutation sorting `keys`, ties by index.
+fn order_of(keys: &[u64]) -> Vec<usize> {
+    let mut perm: Vec<usize> = (0..keys.len()).collect();
     perm.sort_by_key(|&i| (keys[i], i));
     perm
 }

@@ -9,6 +9,8 @@
 
 use std::sync::{Arc, Barrier, Mutex};
 
+use crate::linalg::Vect;
+
 /// A group of ranks that exchange byte buffers. Every method is collective: each rank of the
 /// group calls it, in the same order.
 pub trait Comm {
@@ -29,6 +31,24 @@ pub fn all_min(comm: &dyn Comm, x: f64) -> f64 {
         .iter()
         .map(|b| f64::from_le_bytes(b[..8].try_into().expect("8 bytes per rank")))
         .fold(f64::INFINITY, f64::min)
+}
+
+/// The bounding box of every rank's box `lo..hi` (exact: `min` and `max` do not depend on the
+/// order). A rank with nothing to bound passes `lo = +inf`, `hi = -inf`.
+pub fn all_bounds<const D: usize>(comm: &dyn Comm, lo: Vect<D>, hi: Vect<D>) -> (Vect<D>, Vect<D>) {
+    let mine: Vec<u8> = lo.iter().chain(hi.iter()).flat_map(|v| v.to_le_bytes()).collect();
+    let mut out = (
+        Vect::<D>::repeat(f64::INFINITY),
+        Vect::<D>::repeat(f64::NEG_INFINITY),
+    );
+    for b in comm.all_gather(&mine) {
+        let v = |k: usize| f64::from_le_bytes(b[8 * k..8 * k + 8].try_into().expect("2 D values"));
+        for k in 0..D {
+            out.0[k] = out.0[k].min(v(k));
+            out.1[k] = out.1[k].max(v(D + k));
+        }
+    }
+    out
 }
 
 /// True on every rank if `x` is true on any.

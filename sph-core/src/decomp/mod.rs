@@ -3,5 +3,10 @@
 //! others' around them, talking through a [`Comm`].
 
 pub mod comm;
+pub mod run;
 
-pub use comm::{all_any, all_min, run_threads, Comm, SelfComm, ThreadComm};
+pub use comm::{all_any, all_bounds, all_min, run_threads, Comm, SelfComm, ThreadComm};
+pub use run::{partition, DecompError, Decomposed, HALO_DEPTH};
+
+#[cfg(test)]
+mod tests;

@@ -104,36 +104,36 @@ pub struct Checkpoint<const D: usize> {
     /// Opaque data of the program driving the run (the CLI keeps its output counter and
     /// initial diagnostics here); empty unless set.
     pub driver: Vec<u8>,
-    x: Vec<Vect<D>>,
-    v: Vec<Vect<D>>,
-    m: Vec<f64>,
-    rho: Vec<f64>,
-    g: Vec<Mat<D>>,
-    body: Vec<u32>,
-    material: Vec<u32>,
-    id: Vec<u32>,
-    u: Vec<f64>,
-    fields: Vec<FieldRecord>,
-    t: f64,
-    step: u64,
-    boundary_work: f64,
-    dt0: Option<f64>,
-    dt_last: f64,
-    fallbacks_total: u64,
-    isolated_events: u64,
-    had_neighbours: Vec<bool>,
-    energy_scale0: f64,
-    l_cur: Vec<Mat<D>>,
-    l_half: Vec<Mat<D>>,
+    pub(super) x: Vec<Vect<D>>,
+    pub(super) v: Vec<Vect<D>>,
+    pub(super) m: Vec<f64>,
+    pub(super) rho: Vec<f64>,
+    pub(super) g: Vec<Mat<D>>,
+    pub(super) body: Vec<u32>,
+    pub(super) material: Vec<u32>,
+    pub(super) id: Vec<u32>,
+    pub(super) u: Vec<f64>,
+    pub(super) fields: Vec<FieldRecord>,
+    pub(super) t: f64,
+    pub(super) step: u64,
+    pub(super) boundary_work: f64,
+    pub(super) dt0: Option<f64>,
+    pub(super) dt_last: f64,
+    pub(super) fallbacks_total: u64,
+    pub(super) isolated_events: u64,
+    pub(super) had_neighbours: Vec<bool>,
+    pub(super) energy_scale0: f64,
+    pub(super) l_cur: Vec<Mat<D>>,
+    pub(super) l_half: Vec<Mat<D>>,
     /// Hoop rates beside `l_cur` and `l_half` (RZ; empty otherwise): `h_half` was taken at
     /// the previous positions and cannot be recomputed from the state.
-    h_cur: Vec<f64>,
-    h_half: Vec<f64>,
+    pub(super) h_cur: Vec<f64>,
+    pub(super) h_half: Vec<f64>,
     /// The internal energy the end-of-step forces were evaluated with (between the two
     /// halves of the energy update; empty at step 0, where it is `u`).
-    u_forces: Vec<f64>,
+    pub(super) u_forces: Vec<f64>,
     /// (package name, its `save_state` bytes), in plan order.
-    packages: Vec<(String, Vec<u8>)>,
+    pub(super) packages: Vec<(String, Vec<u8>)>,
 }
 
 impl<const D: usize> Checkpoint<D> {
@@ -334,14 +334,20 @@ impl<const D: usize> Solver<D> {
     /// [`Checkpoint::from_bytes`]). On a mismatch the solver is unchanged; the next step is
     /// the one the checkpointed run would have taken.
     pub fn restore(&mut self, c: &Checkpoint<D>) -> Result<(), CheckpointError> {
-        let n = self.len();
-        if c.len() != n {
+        if c.len() != self.len() {
             return Err(CheckpointError::Mismatch {
                 what: "particle count",
                 found: c.len().to_string(),
-                expected: n.to_string(),
+                expected: self.len().to_string(),
             });
         }
+        self.restore_rows(c)
+    }
+
+    /// [`Solver::restore`] of a checkpoint of any particle count (a rank's particles and
+    /// halo, `solver/rows.rs`): the integrator's per-particle arrays follow its count.
+    pub(super) fn restore_rows(&mut self, c: &Checkpoint<D>) -> Result<(), CheckpointError> {
+        let n = c.len();
         let names: Vec<&str> = self.plan.packages.iter().map(|p| p.name()).collect();
         let saved: Vec<&str> = c.packages.iter().map(|(name, _)| name.as_str()).collect();
         if names != saved {
@@ -386,6 +392,10 @@ impl<const D: usize> Solver<D> {
             pkg.load_state(&self.state, &self.materials, bytes)
                 .map_err(|e| CheckpointError::Corrupt(format!("package {}: {e}", pkg.name())))?;
         }
+        self.p_total.resize(n, 0.0);
+        self.sv.resize(n, Mat::<D>::zeros());
+        self.force.resize(n, Vect::<D>::zeros());
+        self.l_tmp.resize(n, Mat::<D>::zeros());
         // Fresh kernels, candidate search, operator (as after a re-sort).
         self.verlet.invalidate();
         self.kc.built = false;

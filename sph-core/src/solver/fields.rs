@@ -22,6 +22,10 @@ impl<T: Clone + Send + Sync + Serialize + DeserializeOwned + 'static> FieldValue
 trait AnyField: Send + Sync {
     fn len(&self) -> usize;
     fn permute(&mut self, perm: &[usize]);
+    /// Keep rows `rows` (old indices, in their new order; a subset or repeats allowed).
+    fn select(&mut self, rows: &[usize]);
+    /// Append `other`'s values (a field of the same type).
+    fn append_from(&mut self, other: &dyn AnyField);
     fn clone_box(&self) -> Box<dyn AnyField>;
     fn assign_from(&mut self, other: &dyn AnyField);
     fn as_any(&self) -> &dyn Any;
@@ -38,6 +42,16 @@ impl<T: FieldValue> AnyField for Vec<T> {
     }
     fn permute(&mut self, perm: &[usize]) {
         crate::sfc::apply_permutation(self, perm);
+    }
+    fn select(&mut self, rows: &[usize]) {
+        *self = rows.iter().map(|&i| self[i].clone()).collect();
+    }
+    fn append_from(&mut self, other: &dyn AnyField) {
+        let o = other
+            .as_any()
+            .downcast_ref::<Vec<T>>()
+            .expect("appended fields have the registry's types");
+        self.extend_from_slice(o);
     }
     fn clone_box(&self) -> Box<dyn AnyField> {
         Box::new(self.clone())
@@ -244,6 +258,33 @@ impl FieldRegistry {
         for e in &mut self.entries {
             e.data.permute(perm);
         }
+    }
+
+    /// The registry of rows `rows` only (old indices, in their new order): what a rank sends
+    /// of its particles to another (METHOD.md §17).
+    pub fn select(&self, rows: &[usize]) -> FieldRegistry {
+        let mut out = self.clone();
+        for e in &mut out.entries {
+            e.data.select(rows);
+        }
+        out
+    }
+
+    /// Append the rows of `other`, a registry of the same fields (built for the same scene).
+    pub fn append(&mut self, other: &FieldRegistry) -> Result<(), String> {
+        if other.entries.len() != self.entries.len()
+            || other
+                .entries
+                .iter()
+                .zip(&self.entries)
+                .any(|(a, b)| a.name != b.name || a.data.type_tag() != b.data.type_tag())
+        {
+            return Err("appending a registry of other fields".into());
+        }
+        for (e, o) in self.entries.iter_mut().zip(&other.entries) {
+            e.data.append_from(&*o.data);
+        }
+        Ok(())
     }
 
     /// Name, owner and size of every registered field, in registration order.

@@ -25,6 +25,7 @@ pub mod checkpoint;
 mod config;
 pub mod fields;
 pub mod packages;
+pub mod rows;
 
 pub use config::{ContactMode, EnergyUpdate, Geometry, IsolatedParticles, SolverConfig, Viscosity};
 
@@ -223,6 +224,9 @@ pub struct Solver<const D: usize> {
     full_nl: Option<NeighbourList>,
     /// Candidate lists reused over steps (see `SolverConfig::neighbour_skin`).
     pub verlet: VerletLists<D>,
+    /// The particles this rank owns in a decomposed run (METHOD.md §17; empty: all). The
+    /// others are halo: stepped like the rest, but not voted, guarded or counted.
+    owned: Vec<bool>,
 }
 
 /// Split borrow of the solver fields a package hook reads.
@@ -235,6 +239,7 @@ macro_rules! ctx {
             hmin: &$s.kc.hmin,
             vol: &$s.vol,
             op: &$s.op,
+            owned: &$s.owned,
         }
     };
 }
@@ -303,6 +308,7 @@ impl<const D: usize> Solver<D> {
             u_floor: Vec::new(),
             full_nl: None,
             verlet: VerletLists::new(skin),
+            owned: Vec::new(),
         };
         if solver.plan.has("penalties") && solver.separable() {
             solver.full_nl = Some(NeighbourList::default());
@@ -498,7 +504,18 @@ impl<const D: usize> Solver<D> {
         }
         self.op
             .rebuild(&p.x, &self.vol, &self.kc.kernels, &k, &self.domain);
-        self.fallbacks_total += self.op.fallbacks.total() as u64;
+        self.fallbacks_total += if self.owned.is_empty() {
+            self.op.fallbacks.total() as u64
+        } else {
+            let fell =
+                |(a, o): (&crate::operator::Applied, &bool)| *o && *a != crate::operator::Applied::Requested;
+            self.op
+                .applied
+                .iter()
+                .zip(&self.owned)
+                .filter(|&x| fell(x))
+                .count() as u64
+        };
         if self.config.geometry == Geometry::Axisymmetric {
             let reach = self.kc.radius.iter().copied().fold(0.0, f64::max);
             let (s, f) = &mut self.hoop_scratch;
@@ -673,6 +690,16 @@ impl<const D: usize> Solver<D> {
     /// One step of length `dt` (guards: the step limit, finite, positive, not collapsed; at
     /// the first step, a fixed `dt` within the stable step).
     fn step_dt(&mut self, dt: f64) -> Result<f64, SimulationError> {
+        self.step_dt_with(dt, &crate::decomp::SelfComm)
+    }
+
+    /// [`Solver::step_dt`] on one rank of a decomposed run: the Morton re-sort orders the
+    /// particles on the bounding box of every rank's owned particles (METHOD.md §17).
+    pub(crate) fn step_dt_with(
+        &mut self,
+        dt: f64,
+        comm: &dyn crate::decomp::Comm,
+    ) -> Result<f64, SimulationError> {
         if let Some(max) = self.config.max_steps {
             if self.state.step >= max {
                 return Err(fail(&self.state, usize::MAX, FailureCause::StepLimit(max)));
@@ -753,7 +780,7 @@ impl<const D: usize> Solver<D> {
         self.state.step += 1;
         self.state.t += dt;
         if self.config.resort_every > 0 && self.state.step.is_multiple_of(self.config.resort_every) {
-            let perm = crate::sfc::morton_order(&self.state.particles.x);
+            let perm = self.morton_order(comm);
             self.resort(&perm);
             crate::sfc::apply_permutation(&mut l_half, &perm);
             if axi {
@@ -801,7 +828,7 @@ impl<const D: usize> Solver<D> {
             // Count each loss once; a particle that meets others again is watched again.
             for i in 0..self.len() {
                 let has = self.op.nl.count(i) > 1;
-                if self.had_neighbours[i] && !has {
+                if self.had_neighbours[i] && !has && self.owns(i) {
                     self.isolated_events += 1;
                 }
                 self.had_neighbours[i] = has;
@@ -810,10 +837,35 @@ impl<const D: usize> Solver<D> {
         Ok(dt)
     }
 
+    /// True if this rank owns particle `i` (always, outside a decomposed run).
+    fn owns(&self, i: usize) -> bool {
+        self.owned.is_empty() || self.owned[i]
+    }
+
+    /// The Morton order of the particles, quantised on the bounding box of the owned
+    /// particles of every rank (`comm`), so that each rank orders its particles as the
+    /// undecomposed run orders them all.
+    fn morton_order(&self, comm: &dyn crate::decomp::Comm) -> Vec<usize> {
+        let x = &self.state.particles.x;
+        let mut lo = Vect::<D>::repeat(f64::INFINITY);
+        let mut hi = Vect::<D>::repeat(f64::NEG_INFINITY);
+        for (i, p) in x.iter().enumerate() {
+            if self.owns(i) {
+                lo = lo.inf(p);
+                hi = hi.sup(p);
+            }
+        }
+        let (lo, hi) = crate::decomp::all_bounds(comm, lo, hi);
+        crate::sfc::morton_order_in(x, &lo, &hi)
+    }
+
     /// Re-sort along the Morton curve: the state (with every registered field), the
     /// integrator's per-particle arrays and each package follow the permutation.
     fn resort(&mut self, perm: &[usize]) {
         self.state.permute(perm);
+        if !self.owned.is_empty() {
+            crate::sfc::apply_permutation(&mut self.owned, perm);
+        }
         self.verlet.invalidate();
         crate::sfc::apply_permutation(&mut self.had_neighbours, perm);
         self.kc.permute(perm);
@@ -891,6 +943,7 @@ impl<const D: usize> Solver<D> {
         let int_abs = |i: usize| int(i).abs();
         let (k, e) = (0..p.len())
             .into_par_iter()
+            .filter(|&i| self.owns(i))
             .map(|i| (kin(i), int(i)))
             .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
         let scale = self.energy_scale0 + self.state.boundary_work.abs();
@@ -903,6 +956,7 @@ impl<const D: usize> Solver<D> {
             return Ok(());
         };
         let i = (0..p.len())
+            .filter(|&i| self.owns(i))
             .max_by(|&a, &b| share(a).total_cmp(&share(b)))
             .unwrap_or(usize::MAX);
         let cause = FailureCause::EnergyGrowth {
@@ -924,6 +978,9 @@ impl<const D: usize> Solver<D> {
         let bad = (0..p.len())
             .into_par_iter()
             .map(|i| {
+                if !self.owns(i) {
+                    return None;
+                }
                 if !p.x[i].iter().all(|v| v.is_finite()) {
                     return Some((i, FailureCause::NonFinite("position")));
                 }
@@ -985,7 +1042,13 @@ impl<const D: usize> Solver<D> {
     /// One step of [`Solver::advance_to`]: the time step, shortened to land on `t_end`
     /// (two nearly equal steps rather than a sliver at the end). Returns the step taken.
     pub fn step_towards(&mut self, t_end: f64) -> Result<f64, SimulationError> {
-        let mut dt = self.time_step();
+        let dt = self.step_to(t_end, self.time_step())?;
+        self.step_dt(dt)
+    }
+
+    /// The step of [`Solver::step_towards`] for the time step `dt` (the stall guard and
+    /// the shortening that lands on `t_end`).
+    pub(crate) fn step_to(&self, t_end: f64, mut dt: f64) -> Result<f64, SimulationError> {
         let remaining = t_end - self.state.t;
         // Absolute stall guard: the collapse guard of `step_dt` is relative to the first
         // step, which may itself be tiny (a huge initial velocity).
@@ -1003,7 +1066,16 @@ impl<const D: usize> Solver<D> {
         } else if dt > 0.5 * remaining && dt < remaining {
             dt = 0.5 * remaining;
         }
-        self.step_dt(dt)
+        Ok(dt)
+    }
+
+    /// The largest search radius (support extent) of the owned particles, as of the last
+    /// operator rebuild: what a decomposed run sizes its halo from.
+    pub(crate) fn search_radius_max(&self) -> f64 {
+        (0..self.len())
+            .filter(|&i| self.owns(i))
+            .map(|i| self.kc.radius[i])
+            .fold(0.0, f64::max)
     }
 
     /// Diagnostics of the current state.

@@ -66,6 +66,9 @@ impl<const D: usize> Package<D> for Eos {
         let m = (0..p.len())
             .into_par_iter()
             .map(|i| {
+                if !ctx.owns(i) {
+                    return f64::INFINITY;
+                }
                 let c = ctx.materials[p.material[i] as usize].longitudinal_sound_speed(p.rho[i], state.u[i]);
                 let l = ctx.hmin[i].min(operator_length(ctx.op, i, beta));
                 l / (c + p.v[i].norm())

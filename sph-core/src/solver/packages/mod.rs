@@ -51,9 +51,17 @@ pub struct Ctx<'a, const D: usize> {
     pub vol: &'a [f64],
     /// The corrected operator at the current positions.
     pub op: &'a CorrectedOperator<D>,
+    /// Which particles this rank owns (a decomposed run, METHOD.md §17); empty: all. Time-step
+    /// votes and counters take owned particles only, so halo particles are not counted twice.
+    pub owned: &'a [bool],
 }
 
 impl<const D: usize> Ctx<'_, D> {
+    /// True if this rank owns particle `i` (see [`Ctx::owned`]).
+    pub fn owns(&self, i: usize) -> bool {
+        self.owned.is_empty() || self.owned[i]
+    }
+
     /// True in the axisymmetric geometry (masses and volumes per radian).
     pub fn axisymmetric(&self) -> bool {
         self.config.geometry == super::Geometry::Axisymmetric
@@ -251,6 +259,11 @@ impl<const D: usize> Plan<D> {
     /// True if a package of that name is in the plan.
     pub fn has(&self, name: &str) -> bool {
         self.packages.iter().any(|p| p.name() == name)
+    }
+
+    /// The packages' names, in call order.
+    pub fn names(&self) -> Vec<&'static str> {
+        self.packages.iter().map(|p| p.name()).collect()
     }
 
     /// The package named `name`, if in the plan.

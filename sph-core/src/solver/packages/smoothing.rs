@@ -54,7 +54,7 @@ impl<const D: usize> Package<D> for SmoothingEvolution {
                 .enumerate()
                 .map(|(i, g)| {
                     let mass = if axi { m[i] / x[i][0] } else { m[i] };
-                    model.update(g, &l[i], dt, mass, rho[i]) as u64
+                    (model.update(g, &l[i], dt, mass, rho[i]) && ctx.owns(i)) as u64
                 })
                 .sum();
         self.limited_total += limited;
