@@ -5,3 +5,9 @@
 pub mod comm;
 
 pub use comm::{all_any, all_min, run_threads, Comm, SelfComm, ThreadComm};
+
+#[cfg(feature = "mpi")]
+pub mod mpi_comm;
+
+#[cfg(feature = "mpi")]
+pub use mpi_comm::{MpiComm, MpiCommError};
