@@ -3,9 +3,13 @@
 //! others' around them, talking through a [`Comm`].
 
 pub mod comm;
+#[cfg(feature = "mpi")]
+pub mod mpi_comm;
 pub mod run;
 
 pub use comm::{all_any, all_bounds, all_min, run_threads, Comm, SelfComm, ThreadComm};
+#[cfg(feature = "mpi")]
+pub use mpi_comm::{MpiComm, MpiCommError};
 pub use run::{partition, DecompError, Decomposed, HALO_DEPTH};
 
 #[cfg(test)]
