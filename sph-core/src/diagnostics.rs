@@ -95,6 +95,14 @@ pub struct SimulationError {
 /// The kinds of numerical failure that stop a run.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum FailureCause {
+    /// The failure of another rank of a decomposed run (METHOD.md §17), as that rank said it.
+    #[error("on rank {rank}: {message}")]
+    OnRank {
+        /// The rank that failed.
+        rank: usize,
+        /// Its cause, as text.
+        message: String,
+    },
     /// A position, velocity, density, energy or stress is NaN or infinite.
     #[error("non-finite {0}")]
     NonFinite(&'static str),

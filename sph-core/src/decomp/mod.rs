@@ -10,7 +10,7 @@ pub mod run;
 pub use comm::{all_any, all_bounds, all_min, run_threads, Comm, SelfComm, ThreadComm};
 #[cfg(feature = "mpi")]
 pub use mpi_comm::{MpiComm, MpiCommError};
-pub use run::{partition, DecompError, Decomposed, HALO_DEPTH};
+pub use run::{partition, run_schedule, DecompError, Decomposed, HALO_DEPTH};
 
 #[cfg(test)]
 mod tests;

@@ -19,7 +19,9 @@
 use std::ops::Range;
 
 use super::comm::{all_any, all_bounds, all_min, Comm};
+use crate::diagnostics::{Diagnostics, FailureCause, SimulationError};
 use crate::linalg::Vect;
+use crate::run::Stopped;
 use crate::solver::rows::Rows;
 use crate::solver::Solver;
 
@@ -29,8 +31,9 @@ use crate::solver::Solver;
 pub const HALO_DEPTH: f64 = 6.0;
 
 /// The packages a decomposed run supports today: their data are registered fields, or
-/// scalars every rank keeps alike.
-pub const SUPPORTED_PACKAGES: &[&str] = &["eos", "viscosity", "strength", "smoothing", "prescribed"];
+/// counters of owned particles. Prescribed particles, walls and penalties book boundary work
+/// and energies as running sums, which the ranks do not yet add in one order.
+pub const SUPPORTED_PACKAGES: &[&str] = &["eos", "viscosity", "strength", "smoothing"];
 
 /// Why a decomposed run stopped.
 #[derive(Debug, thiserror::Error)]
@@ -41,14 +44,9 @@ pub enum DecompError {
     /// A particle id appears twice: the global order is kept by id.
     #[error("particle id {0} appears twice; a decomposed run needs distinct ids")]
     DuplicateId(u32),
-    /// A rank's run failed (the first failing rank's error, the same on every rank).
-    #[error("rank {rank}: {message}")]
-    Simulation {
-        /// The rank that failed first.
-        rank: usize,
-        /// Its error.
-        message: String,
-    },
+    /// The run failed on a rank (the first failing rank's error, on every rank).
+    #[error("{0}")]
+    Simulation(SimulationError),
     /// Rows could not be encoded, decoded or imported.
     #[error("rank {rank}: {message}")]
     Exchange {
@@ -126,7 +124,7 @@ impl<'c, const D: usize> Decomposed<'c, D> {
             .solver
             .step_to(t_end, vote)
             .and_then(|dt| self.solver.step_dt_with(dt, comm));
-        agree(comm, stepped.as_ref().err())?;
+        agree_step(comm, stepped.as_ref().err())?;
         let dt = stepped.expect("agreed: no rank failed");
         let resorted = self.solver.config.resort_every > 0
             && self
@@ -159,6 +157,40 @@ impl<'c, const D: usize> Decomposed<'c, D> {
             .map_err(|m| exchange(comm, m))?;
         let blocks = self.decode(comm.all_gather(&mine))?;
         Rows::concat(&blocks).map_err(|m| exchange(comm, m))
+    }
+
+    /// Put the whole run's state into `mirror` (on the rank that passes one; every rank must
+    /// call this together): a solver of the same scene rebuilt from every rank's owned rows,
+    /// as a restart does, for output. Returns its diagnostics with the counters summed over
+    /// the ranks.
+    pub fn mirror_into(&self, mirror: Option<&mut Solver<D>>) -> Result<Diagnostics, DecompError> {
+        let comm = self.comm;
+        let rows = self.gather_rows()?;
+        let local = self.solver.diagnostics();
+        let mut mine = Vec::with_capacity(24);
+        for c in [local.fallbacks_total, local.limited_total, local.isolated_events] {
+            mine.extend(c.to_le_bytes());
+        }
+        let mut sums = [0u64; 3];
+        for b in comm.all_gather(&mine) {
+            for (k, s) in sums.iter_mut().enumerate() {
+                *s += u64::from_le_bytes(b[8 * k..8 * k + 8].try_into().expect("3 counters"));
+            }
+        }
+        let Some(m) = mirror else {
+            return Ok(local);
+        };
+        m.state.t = self.solver.state.t;
+        m.state.step = self.solver.state.step;
+        m.state.boundary_work = self.solver.state.boundary_work;
+        m.dt_last = self.solver.dt_last;
+        let r = m.import_rows(&[rows], None, Vec::new());
+        r.map_err(|e| exchange(comm, e.to_string()))?;
+        m.fallbacks_total = sums[0];
+        m.isolated_events = sums[2];
+        let mut d = m.diagnostics();
+        d.limited_total = sums[1];
+        Ok(d)
     }
 
     /// Local indices of the owned particles, in the global order.
@@ -352,7 +384,46 @@ fn exchange(comm: &dyn Comm, message: String) -> DecompError {
     }
 }
 
-/// Every rank learns whether any failed; all return the first failing rank's error.
+/// Every rank learns whether any failed; all return the first failing rank's error: that
+/// rank its own, the others the same step, time and particle with the cause as text
+/// ([`FailureCause::OnRank`]).
+fn agree_step(comm: &dyn Comm, err: Option<&SimulationError>) -> Result<(), DecompError> {
+    if !all_any(comm, err.is_some()) {
+        return Ok(());
+    }
+    let mine = match err {
+        Some(e) => {
+            let mut b = Vec::new();
+            b.extend(e.step.to_le_bytes());
+            b.extend(e.time.to_le_bytes());
+            b.extend(e.particle.to_le_bytes());
+            b.extend(e.cause.to_string().into_bytes());
+            b
+        }
+        None => Vec::new(),
+    };
+    let all = comm.all_gather(&mine);
+    let (rank, b) = all
+        .iter()
+        .enumerate()
+        .find(|(_, b)| !b.is_empty())
+        .expect("a rank failed");
+    if rank == comm.rank() {
+        return Err(DecompError::Simulation(err.expect("this rank failed").clone()));
+    }
+    let word = |a: usize| u64::from_le_bytes(b[a..a + 8].try_into().expect("8 bytes"));
+    Err(DecompError::Simulation(SimulationError {
+        step: word(0),
+        time: f64::from_bits(word(8)),
+        particle: u32::from_le_bytes(b[16..20].try_into().expect("4 bytes")),
+        cause: FailureCause::OnRank {
+            rank,
+            message: String::from_utf8_lossy(&b[20..]).into_owned(),
+        },
+    }))
+}
+
+/// Every rank learns whether any failed; all return the first failing rank's message.
 fn agree<E: std::fmt::Display>(comm: &dyn Comm, err: Option<&E>) -> Result<(), DecompError> {
     if !all_any(comm, err.is_some()) {
         return Ok(());
@@ -364,8 +435,50 @@ fn agree<E: std::fmt::Display>(comm: &dyn Comm, err: Option<&E>) -> Result<(), D
         .enumerate()
         .find(|(_, m)| !m.is_empty())
         .expect("a rank failed");
-    Err(DecompError::Simulation {
+    Err(DecompError::Exchange {
         rank,
         message: String::from_utf8_lossy(m).into_owned(),
     })
+}
+
+/// [`crate::run::run_schedule`] for a decomposed run: every rank calls it together; the rank
+/// that passes `mirror` gets `on_output` with the whole run's state at `t = 0` and at each
+/// output time ([`Decomposed::mirror_into`]). `on_step` sees this rank's solver (time and
+/// step are every rank's). The run stops between steps when `stop` says so on any rank.
+pub fn run_schedule<const D: usize>(
+    d: &mut Decomposed<'_, D>,
+    mut mirror: Option<&mut Solver<D>>,
+    schedule: &[f64],
+    mut on_output: impl FnMut(&Solver<D>, usize, &Diagnostics),
+    mut on_step: impl FnMut(&Solver<D>),
+    stop: impl Fn() -> bool,
+) -> Result<(Vec<Diagnostics>, Option<Stopped>), DecompError> {
+    let mut out = Vec::new();
+    let mut output =
+        |d: &Decomposed<'_, D>, k: usize, m: Option<&mut Solver<D>>| -> Result<(), DecompError> {
+            let has = m.is_some();
+            let mut m = m;
+            let diag = d.mirror_into(m.as_deref_mut())?;
+            if has {
+                on_output(m.expect("given"), k, &diag);
+            }
+            out.push(diag);
+            Ok(())
+        };
+    output(d, 0, mirror.as_deref_mut())?;
+    for (k, &t) in schedule.iter().enumerate() {
+        while !d.reached(t) {
+            if all_any(d.comm, stop()) {
+                return Ok((out, Some(Stopped::Interrupted)));
+            }
+            match d.step_towards(t) {
+                Ok(_) => {}
+                Err(DecompError::Simulation(e)) => return Ok((out, Some(Stopped::Failed(e)))),
+                Err(e) => return Err(e),
+            }
+            on_step(&d.solver);
+        }
+        output(d, k + 1, mirror.as_deref_mut())?;
+    }
+    Ok((out, None))
 }

@@ -97,3 +97,52 @@ fn partition_cuts_equal_work() {
     assert_eq!(partition(&[4, 1, 1, 1, 1], 2), vec![0, 1, 5]);
     assert_eq!(partition(&[1, 1], 3), vec![0, 1, 2, 2]);
 }
+
+#[test]
+fn decomposed_schedule_gives_the_undecomposed_diagnostics_at_every_output() {
+    let text = edited(
+        include_str!("../../../cases/cylinder-impact-800-2d-tensor.toml"),
+        &[
+            ("dx = 2e-6", "dx = 4e-6"),
+            ("-0.46e-3", "-0.1e-3"),
+            ("0.46e-3, 0.0]", "0.1e-3, 0.0]"),
+        ],
+    );
+    let schedule = [1e-9, 2e-9, 3e-9];
+    let mut reference = solver_of::<2>(&text, 7);
+    let (want, stopped) = crate::run::run_schedule(&mut reference, &schedule, |_, _, _| {}, |_| {}, || false);
+    assert!(stopped.is_none());
+    let want: Vec<String> = want.iter().map(|d| format!("{d:?}")).collect();
+    for ranks in [1, 3] {
+        let got = run_threads(ranks, |comm| {
+            let mut d = Decomposed::new(comm, solver_of::<2>(&text, 7)).expect("splits");
+            let mut mirror = (comm.rank() == 0).then(|| solver_of::<2>(&text, 7));
+            let mut seen = Vec::new();
+            let (diags, stopped) = run_schedule(
+                &mut d,
+                mirror.as_mut(),
+                &schedule,
+                |_, k, dg| seen.push((k, format!("{dg:?}"))),
+                |_| {},
+                || false,
+            )
+            .expect("runs");
+            assert!(stopped.is_none());
+            (comm.rank(), seen, diags.len())
+        });
+        let (_, seen, n) = &got[0];
+        assert_eq!(*n, schedule.len() + 1);
+        assert_eq!(
+            seen.len(),
+            schedule.len() + 1,
+            "{ranks} ranks: rank 0 saw every output"
+        );
+        for (k, d) in seen {
+            assert_eq!(d, &want[*k], "{ranks} ranks: output {k}");
+        }
+        assert!(
+            got[1..].iter().all(|(_, s, _)| s.is_empty()),
+            "only the mirror's rank sees outputs"
+        );
+    }
+}
