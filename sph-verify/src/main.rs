@@ -167,6 +167,23 @@ fn install_interrupt_handler() {
     }
 }
 
+/// Run `f` on this process's ranks: under `mpirun` (built with the `mpi` feature) the MPI
+/// world, otherwise one rank.
+fn with_ranks(f: impl FnOnce(&dyn sph_core::decomp::Comm) -> Result<(), String>) -> Result<(), String> {
+    #[cfg(feature = "mpi")]
+    {
+        // Launched by mpirun (Open MPI or MPICH): join the world, even of one rank.
+        let launched = ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE"]
+            .iter()
+            .any(|v| std::env::var_os(v).is_some());
+        if launched {
+            let comm = sph_core::decomp::MpiComm::init().map_err(|e| format!("MPI: {e}"))?;
+            return f(&comm);
+        }
+    }
+    f(&sph_core::decomp::SelfComm)
+}
+
 fn main() -> ExitCode {
     install_panic_hook();
     let cli = Cli::parse();
@@ -207,14 +224,17 @@ fn main() -> ExitCode {
             restart,
         } => {
             install_interrupt_handler();
-            sph_verify::scene_cmd::run_scene_from(
-                &file,
-                &out,
-                !no_progress,
-                &INTERRUPT,
-                max_wall,
-                restart.as_deref(),
-            )
+            with_ranks(|comm| {
+                sph_verify::scene_cmd::run_scene_on(
+                    comm,
+                    &file,
+                    &out,
+                    !no_progress && comm.rank() == 0,
+                    &INTERRUPT,
+                    max_wall,
+                    restart.as_deref(),
+                )
+            })
             .map(|()| true)
             .map_err(CliError::Failed)
         }

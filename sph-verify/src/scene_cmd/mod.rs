@@ -43,6 +43,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use sph_core::decomp::{Comm, SelfComm};
 use sph_core::diagnostics::Diagnostics;
 use sph_core::diagnostics::EnergyNorm;
 use sph_core::measure::{
@@ -82,7 +83,33 @@ pub fn run_scene_from(
     max_wall: Option<f64>,
     restart: Option<&Path>,
 ) -> Result<(), String> {
+    run_scene_on(&SelfComm, path, out_dir, progress, interrupt, max_wall, restart)
+}
+
+/// [`run_scene_from`] on the ranks of `comm` (METHOD.md §17; every rank calls it alike): rank
+/// 0 writes the results, the others step their parts ([`ranks`]). On one rank, the
+/// single-process run.
+pub fn run_scene_on(
+    comm: &dyn Comm,
+    path: &Path,
+    out_dir: &Path,
+    progress: bool,
+    interrupt: &AtomicBool,
+    max_wall: Option<f64>,
+    restart: Option<&Path>,
+) -> Result<(), String> {
     let scene = Scene::from_file(path).map_err(|e| e.to_string())?;
+    if comm.size() > 1 {
+        ranks::refuse(&scene, restart.is_some())?;
+        if comm.rank() != 0 {
+            return match scene.dimension {
+                1 => ranks::worker::<1>(comm, &scene, interrupt, max_wall),
+                2 => ranks::worker::<2>(comm, &scene, interrupt, max_wall),
+                3 => ranks::worker::<3>(comm, &scene, interrupt, max_wall),
+                d => Err(format!("field `scene.dimension`: {d} is not 1, 2 or 3")),
+            };
+        }
+    }
     if let Some(w) = max_wall {
         if !(w.is_finite() && w >= 0.0) {
             return Err(format!(
@@ -95,9 +122,9 @@ pub fn run_scene_from(
         from: restart,
     };
     match scene.dimension {
-        1 => run_dim::<1>(&scene, out_dir, progress, interrupt, max_wall, &r),
-        2 => run_dim::<2>(&scene, out_dir, progress, interrupt, max_wall, &r),
-        3 => run_dim::<3>(&scene, out_dir, progress, interrupt, max_wall, &r),
+        1 => run_dim::<1>(comm, &scene, out_dir, progress, interrupt, max_wall, &r),
+        2 => run_dim::<2>(comm, &scene, out_dir, progress, interrupt, max_wall, &r),
+        3 => run_dim::<3>(comm, &scene, out_dir, progress, interrupt, max_wall, &r),
         d => Err(format!(
             "{}: field `scene.dimension`: {d} is not 1, 2 or 3",
             scene.source
@@ -439,6 +466,7 @@ fn plan_dim<const D: usize>(scene: &Scene) -> Result<String, String> {
 }
 
 fn run_dim<const D: usize>(
+    comm: &dyn Comm,
     scene: &Scene,
     out_dir: &Path,
     progress: bool,
@@ -447,6 +475,14 @@ fn run_dim<const D: usize>(
     restart: &Restart<'_>,
 ) -> Result<(), String> {
     let start = Instant::now();
+    // On several ranks: this rank's part, then the word to the others that the run starts
+    // (or, dropped early, that it does not).
+    let mut decomposed = if comm.size() > 1 {
+        Some(ranks::split::<D>(comm, scene)?)
+    } else {
+        None
+    };
+    let mut ready = ranks::Ready::new(comm);
     // Asked between steps, like `interrupt`; remembered so the stop is reported as the limit.
     let wall_hit = Cell::new(false);
     let over_wall = || {
@@ -640,97 +676,114 @@ fn run_dim<const D: usize>(
             .any(|m| m.material.strength.shear_modulus() > 0.0);
     let noise_max: Cell<Option<f64>> = Cell::new(None);
     let noise_warned: Cell<Option<f64>> = Cell::new(None);
-    let (diags, stopped) = run_schedule(
-        &mut solver,
-        &schedule,
-        |s: &Solver<D>, k, d: &Diagnostics| {
-            if watch_noise && s.state.step > 0 {
-                if let Some(r) = velocity_noise_ratio(s) {
-                    noise_max.set(Some(noise_max.get().map_or(r, |m: f64| m.max(r))));
-                    if r > NOISE_WARN_RATIO && noise_warned.get().is_none() {
-                        noise_warned.set(Some(s.state.t));
-                        eprintln!(
-                            "warning: {}: particle-scale velocity noise at step {}, t = {:.6e} s: \
+    let on_output = |s: &Solver<D>, k, d: &Diagnostics| {
+        if watch_noise && s.state.step > 0 {
+            if let Some(r) = velocity_noise_ratio(s) {
+                noise_max.set(Some(noise_max.get().map_or(r, |m: f64| m.max(r))));
+                if r > NOISE_WARN_RATIO && noise_warned.get().is_none() {
+                    noise_warned.set(Some(s.state.t));
+                    eprintln!(
+                        "warning: {}: particle-scale velocity noise at step {}, t = {:.6e} s: \
                              ratio {r:.2} of the motion (warning above {NOISE_WARN_RATIO}); the \
                              scene has strength and no stabilisation: consider \
                              [stabilisation] hourglass (METHOD.md §10.3)",
-                            scene.name, s.state.step, s.state.t
-                        );
-                    }
+                        scene.name, s.state.step, s.state.t
+                    );
                 }
             }
-            let d0 = d0.get_or_insert_with(|| d.clone());
-            {
-                let mut dr = driver.borrow_mut();
-                *dr = (
-                    (k + skipped) as u64 + 1,
-                    d0.kinetic,
-                    d0.internal,
-                    d0.total,
-                    dr.4.max(energy_rel_err(d, d0)),
-                );
+        }
+        let d0 = d0.get_or_insert_with(|| d.clone());
+        {
+            let mut dr = driver.borrow_mut();
+            *dr = (
+                (k + skipped) as u64 + 1,
+                d0.kinetic,
+                d0.internal,
+                d0.total,
+                dr.4.max(energy_rel_err(d, d0)),
+            );
+        }
+        // After a restart, output 0 is the checkpointed state, not an output time.
+        if restarted.is_some() && k == 0 {
+            return;
+        }
+        let k = k + skipped;
+        if let Err(e) = series.row(d, d0) {
+            fail(format!("cannot write timeseries.csv: {e}"));
+        }
+        for m in body_measures(s, &axes, dx) {
+            let name = body_names.get(m.body as usize).map_or("?", String::as_str);
+            if let Err(e) = body_series.raw_row(&bodies_csv_row(s.state.t, name, &m)) {
+                fail(format!("cannot write bodies.csv: {e}"));
             }
-            // After a restart, output 0 is the checkpointed state, not an output time.
-            if restarted.is_some() && k == 0 {
-                return;
-            }
-            let k = k + skipped;
-            if let Err(e) = series.row(d, d0) {
-                fail(format!("cannot write timeseries.csv: {e}"));
-            }
-            for m in body_measures(s, &axes, dx) {
-                let name = body_names.get(m.body as usize).map_or("?", String::as_str);
-                if let Err(e) = body_series.raw_row(&bodies_csv_row(s.state.t, name, &m)) {
-                    fail(format!("cannot write bodies.csv: {e}"));
+        }
+        if let Some(ps) = probe_series.as_mut() {
+            for row in probes_csv_rows(s, &probes) {
+                if let Err(e) = ps.raw_row(&row) {
+                    fail(format!("cannot write probes.csv: {e}"));
                 }
             }
-            if let Some(ps) = probe_series.as_mut() {
-                for row in probes_csv_rows(s, &probes) {
+        }
+        if let Some(ps) = profile_series.as_mut() {
+            for pr in &scene.profiles {
+                for row in profile_rows(s, &pr.name, &pr.from, &pr.to, pr.points, h0) {
                     if let Err(e) = ps.raw_row(&row) {
-                        fail(format!("cannot write probes.csv: {e}"));
+                        fail(format!("cannot write profiles.csv: {e}"));
                     }
                 }
             }
-            if let Some(ps) = profile_series.as_mut() {
-                for pr in &scene.profiles {
-                    for row in profile_rows(s, &pr.name, &pr.from, &pr.to, pr.points, h0) {
-                        if let Err(e) = ps.raw_row(&row) {
-                            fail(format!("cannot write profiles.csv: {e}"));
-                        }
+        }
+        if let Some(dir) = &frame_dir {
+            let name = format!("frame_{k:05}.vtu");
+            // The first output is the state at t = 0: the reference of `displacement`.
+            let initial = initial.get_or_insert_with(|| InitialPositions::of(&s.state));
+            let opts = FrameOptions {
+                format: scene.output.vtk_format,
+                every_particle: scene.output.vtk_every_particle,
+                initial: Some(initial),
+            };
+            if let Err(e) = write_vtu_file(&dir.join(&name), s, &opts) {
+                fail(format!("cannot write {}: {e}", dir.join(&name).display()));
+            }
+            pvd.push((s.state.t, name));
+            if let Err(e) = sph_core::output::write_pvd(&dir.join("series.pvd"), &pvd) {
+                fail(format!("cannot write {}: {e}", dir.join("series.pvd").display()));
+            }
+        }
+    };
+    let on_step = |s: &Solver<D>| {
+        bar.update(s.state.step, s.state.t, s.dt_last);
+        if let (Some(every), Some(next)) = (ck_every, next_ck) {
+            if s.state.t >= next * (1.0 - 1e-12) {
+                next_ck = Some(((s.state.t / every).floor() + 1.0) * every);
+                if let Err(e) = write_checkpoint(s) {
+                    fail(e);
+                }
+            }
+        }
+    };
+    let stop = || interrupt.load(Ordering::Relaxed) || io_failed.get() || over_wall();
+    ready.go();
+    let (diags, stopped) = match decomposed.as_mut() {
+        None => run_schedule(&mut solver, &schedule, on_output, on_step, stop),
+        Some(d) => {
+            let r = sph_core::decomp::run_schedule(d, Some(&mut solver), &schedule, on_output, on_step, stop)
+                .and_then(|(diags, stopped)| {
+                    // The whole state at the stop, for the report of where it stopped.
+                    if matches!(stopped, Some(Stopped::Interrupted)) {
+                        d.mirror_into(Some(&mut solver))?;
                     }
+                    Ok((diags, stopped))
+                });
+            match r {
+                Ok(r) => r,
+                Err(e) => {
+                    discard(results, frames);
+                    return Err(format!("{}: {e}", scene.name));
                 }
             }
-            if let Some(dir) = &frame_dir {
-                let name = format!("frame_{k:05}.vtu");
-                // The first output is the state at t = 0: the reference of `displacement`.
-                let initial = initial.get_or_insert_with(|| InitialPositions::of(&s.state));
-                let opts = FrameOptions {
-                    format: scene.output.vtk_format,
-                    every_particle: scene.output.vtk_every_particle,
-                    initial: Some(initial),
-                };
-                if let Err(e) = write_vtu_file(&dir.join(&name), s, &opts) {
-                    fail(format!("cannot write {}: {e}", dir.join(&name).display()));
-                }
-                pvd.push((s.state.t, name));
-                if let Err(e) = sph_core::output::write_pvd(&dir.join("series.pvd"), &pvd) {
-                    fail(format!("cannot write {}: {e}", dir.join("series.pvd").display()));
-                }
-            }
-        },
-        |s: &Solver<D>| {
-            bar.update(s.state.step, s.state.t, s.dt_last);
-            if let (Some(every), Some(next)) = (ck_every, next_ck) {
-                if s.state.t >= next * (1.0 - 1e-12) {
-                    next_ck = Some(((s.state.t / every).floor() + 1.0) * every);
-                    if let Err(e) = write_checkpoint(s) {
-                        fail(e);
-                    }
-                }
-            }
-        },
-        || interrupt.load(Ordering::Relaxed) || io_failed.get() || over_wall(),
-    );
+        }
+    };
     bar.finish();
     drop(series);
     drop(body_series);
@@ -739,7 +792,7 @@ fn run_dim<const D: usize>(
     // Stopped between two steps (interrupt or --max-wall): the last step is complete, so the
     // run can be continued from it with --restart.
     let stopped_between = matches!(stopped, Some(Stopped::Interrupted)) && io_error.borrow().is_none();
-    if stopped_between {
+    if stopped_between && decomposed.is_none() {
         if let Err(e) = write_checkpoint(&solver) {
             fail(e);
         }
@@ -853,5 +906,6 @@ fn run_dim<const D: usize>(
     }
 }
 
+mod ranks;
 #[cfg(test)]
 mod tests;
