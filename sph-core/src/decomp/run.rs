@@ -66,6 +66,9 @@ pub struct Decomposed<'c, const D: usize> {
     key_of_id: Vec<u64>,
     /// Rank `r` owns the global positions `bounds[r]..bounds[r + 1]`.
     bounds: Vec<u64>,
+    /// Per rank, particles owned and held (owned plus halo), as of the last
+    /// [`Decomposed::mirror_into`].
+    layout: std::cell::RefCell<Vec<(u64, u64)>>,
 }
 
 impl<'c, const D: usize> Decomposed<'c, D> {
@@ -99,6 +102,7 @@ impl<'c, const D: usize> Decomposed<'c, D> {
             solver: full,
             key_of_id,
             bounds,
+            layout: Default::default(),
         };
         let reach = all_max(comm, d.solver.search_radius_max()) * HALO_DEPTH;
         d.rebuild(owned, reach)?;
@@ -108,6 +112,12 @@ impl<'c, const D: usize> Decomposed<'c, D> {
     /// This rank's solver (owned and halo particles).
     pub fn solver(&self) -> &Solver<D> {
         &self.solver
+    }
+
+    /// Per rank, the particles it owns and holds (owned plus halo) as of the last output
+    /// ([`Decomposed::mirror_into`]): the halo measures the communication per rank.
+    pub fn layout(&self) -> Vec<(u64, u64)> {
+        self.layout.borrow().clone()
     }
 
     /// The global positions this rank owns.
@@ -167,16 +177,28 @@ impl<'c, const D: usize> Decomposed<'c, D> {
         let comm = self.comm;
         let rows = self.gather_rows()?;
         let local = self.solver.diagnostics();
-        let mut mine = Vec::with_capacity(24);
-        for c in [local.fallbacks_total, local.limited_total, local.isolated_events] {
+        let held = self.solver.len() as u64;
+        let owned = self.owned_rows().len() as u64;
+        let mut mine = Vec::with_capacity(40);
+        for c in [
+            local.fallbacks_total,
+            local.limited_total,
+            local.isolated_events,
+            owned,
+            held,
+        ] {
             mine.extend(c.to_le_bytes());
         }
         let mut sums = [0u64; 3];
+        let mut layout = Vec::with_capacity(comm.size());
         for b in comm.all_gather(&mine) {
+            let word = |k: usize| u64::from_le_bytes(b[8 * k..8 * k + 8].try_into().expect("5 counts"));
             for (k, s) in sums.iter_mut().enumerate() {
-                *s += u64::from_le_bytes(b[8 * k..8 * k + 8].try_into().expect("3 counters"));
+                *s += word(k);
             }
+            layout.push((word(3), word(4)));
         }
+        *self.layout.borrow_mut() = layout;
         let Some(m) = mirror else {
             return Ok(local);
         };

@@ -845,6 +845,12 @@ fn run_dim<const D: usize>(
         "measures": measures_summary(&fs::read_to_string(results.dir.join("bodies.csv")).unwrap_or_default()),
         "probes": probes.iter().map(|p| serde_json::json!({"name": p.name, "id": p.id, "offset": p.offset})).collect::<Vec<_>>(),
         "restarted_from": restarted,
+        "ranks": decomposed.as_ref().map(|d| {
+            d.layout()
+                .iter()
+                .map(|&(owned, held)| serde_json::json!({"owned": owned, "halo": held - owned}))
+                .collect::<Vec<_>>()
+        }),
         "last_good_step": solver.last_good().map(|g| g.step),
         "last_good_time": solver.last_good().map(|g| g.t),
         "final": if last.total.is_finite() { serde_json::to_value(last).unwrap_or_default() } else { serde_json::Value::Null },
