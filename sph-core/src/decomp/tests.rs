@@ -146,3 +146,35 @@ fn decomposed_schedule_gives_the_undecomposed_diagnostics_at_every_output() {
         );
     }
 }
+
+/// A doubly periodic elastic square with a shear wave `v_y = 20 sin(2 pi x / L)` m/s: the halo
+/// crosses the periodic faces (minimum image), and no face is free.
+const PERIODIC_WAVE: &str = r#"
+[scene]
+name = "periodic-wave"
+dimension = 2
+[domain]
+periodic = { x = [0.0, 32e-6], y = [0.0, 32e-6] }
+[discretisation]
+dx = 1e-6
+lattice = "square"
+h_over_dx = 1.3
+smoothing = "tensor"
+correction = "fpm"
+[time]
+end = 1e-9
+cfl = 0.3
+[[materials]]
+name = "steel"
+preset = "paper-steel"
+[[bodies]]
+name = "square"
+material = "steel"
+shapes = [ { type = "box", min = [0.0, 0.0], max = [32e-6, 32e-6] } ]
+velocity_field = { type = "expression", expression = "20 * sin(2 * 3.141592653589793 * x / 32e-6)", component = 1 }
+"#;
+
+#[test]
+fn decomposed_periodic_wave_is_bit_identical_on_1_to_4_ranks() {
+    compare_rank_counts::<2>(PERIODIC_WAVE, 6, 14, 1e-9);
+}
