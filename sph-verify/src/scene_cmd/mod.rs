@@ -87,7 +87,7 @@ pub fn run_scene_from(
 }
 
 /// [`run_scene_from`] on the ranks of `comm` (METHOD.md §17; every rank calls it alike): rank
-/// 0 writes the results, the others step their parts ([`ranks`]). On one rank, the
+/// 0 writes the results, the others step their parts (`scene_cmd/ranks.rs`). On one rank, the
 /// single-process run.
 pub fn run_scene_on(
     comm: &dyn Comm,
