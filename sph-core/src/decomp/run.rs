@@ -39,7 +39,7 @@ pub const SUPPORTED_PACKAGES: &[&str] = &["eos", "viscosity", "strength", "smoot
 #[derive(Debug, thiserror::Error)]
 pub enum DecompError {
     /// The scene uses physics the decomposition does not carry yet.
-    #[error("package `{0}` is not supported by a decomposed run yet (supported: {list})", list = SUPPORTED_PACKAGES.join(", "))]
+    #[error("`{0}` is not supported by a decomposed run yet (packages supported: {list})", list = SUPPORTED_PACKAGES.join(", "))]
     Unsupported(String),
     /// A particle id appears twice: the global order is kept by id.
     #[error("particle id {0} appears twice; a decomposed run needs distinct ids")]
@@ -78,8 +78,16 @@ impl<'c, const D: usize> Decomposed<'c, D> {
     pub fn new(comm: &'c dyn Comm, full: Solver<D>) -> Result<Self, DecompError> {
         for name in full.plan().names() {
             if !SUPPORTED_PACKAGES.contains(&name) {
-                return Err(DecompError::Unsupported(name.to_owned()));
+                return Err(DecompError::Unsupported(format!("package {name}")));
             }
+        }
+        // The hoop factors' near-axis reach and the fixed step's stability check are taken
+        // over all particles: not yet reduced over ranks.
+        if full.config.geometry == crate::solver::Geometry::Axisymmetric {
+            return Err(DecompError::Unsupported("axisymmetric geometry".into()));
+        }
+        if full.config.fixed_dt.is_some() {
+            return Err(DecompError::Unsupported("fixed time step".into()));
         }
         let ids = &full.state.particles.id;
         let n_ids = ids.iter().map(|&i| i as usize + 1).max().unwrap_or(0);
@@ -104,7 +112,7 @@ impl<'c, const D: usize> Decomposed<'c, D> {
             bounds,
             layout: Default::default(),
         };
-        let reach = all_max(comm, d.solver.search_radius_max()) * HALO_DEPTH;
+        let reach = d.reach();
         d.rebuild(owned, reach)?;
         Ok(d)
     }
@@ -136,6 +144,7 @@ impl<'c, const D: usize> Decomposed<'c, D> {
             .and_then(|dt| self.solver.step_dt_with(dt, comm));
         agree_step(comm, stepped.as_ref().err())?;
         let dt = stepped.expect("agreed: no rank failed");
+        self.check_energy()?;
         let resorted = self.solver.config.resort_every > 0
             && self
                 .solver
@@ -147,9 +156,60 @@ impl<'c, const D: usize> Decomposed<'c, D> {
         }
         let owned_now = self.owned_rows();
         let rows = self.solver.export_rows(&owned_now);
-        let reach = all_max(comm, self.solver.search_radius_max()) * HALO_DEPTH;
+        let reach = self.reach();
         self.migrate_and_rebuild(rows, reach)?;
         Ok(dt)
+    }
+
+    /// The energy-growth guard over every rank's particles (the solver's own, METHOD.md
+    /// §12.1, sees only its part): the partial sums are added in rank order, the same on every
+    /// rank, so all ranks decide alike (the sums may differ from the single process's in the
+    /// last bits: a threshold, not a result).
+    fn check_energy(&self) -> Result<(), DecompError> {
+        let comm = self.comm;
+        let (bound, limit, scale) = self.solver.energy_bound();
+        if limit.is_nan() || limit == f64::INFINITY {
+            return Ok(());
+        }
+        let ((k, e), kmax, emax) = self.solver.owned_energies();
+        let mut mine = Vec::with_capacity(40);
+        for v in [k, e, kmax.0, emax.0] {
+            mine.extend(v.to_le_bytes());
+        }
+        mine.extend(kmax.1.to_le_bytes());
+        mine.extend(emax.1.to_le_bytes());
+        let (mut kt, mut et) = (0.0, 0.0);
+        let (mut kb, mut eb) = ((f64::NEG_INFINITY, u32::MAX), (f64::NEG_INFINITY, u32::MAX));
+        for b in comm.all_gather(&mine) {
+            let f = |k: usize| f64::from_le_bytes(b[8 * k..8 * k + 8].try_into().expect("4 values"));
+            let id = |k: usize| u32::from_le_bytes(b[32 + 4 * k..36 + 4 * k].try_into().expect("2 ids"));
+            kt += f(0);
+            et += f(1);
+            if f(2) > kb.0 {
+                kb = (f(2), id(0));
+            }
+            if f(3) > eb.0 {
+                eb = (f(3), id(1));
+            }
+        }
+        let (which, energy, particle) = if kt > bound {
+            ("kinetic", kt, kb.1)
+        } else if et.abs() > bound {
+            ("internal", et.abs(), eb.1)
+        } else {
+            return Ok(());
+        };
+        Err(DecompError::Simulation(SimulationError {
+            step: self.solver.state.step,
+            time: self.solver.state.t,
+            particle,
+            cause: FailureCause::EnergyGrowth {
+                which,
+                energy,
+                limit,
+                scale,
+            },
+        }))
     }
 
     /// True once the run's time is at `t_end` (as [`Solver::reached`]).
@@ -200,6 +260,7 @@ impl<'c, const D: usize> Decomposed<'c, D> {
         }
         *self.layout.borrow_mut() = layout;
         let Some(m) = mirror else {
+            agree(comm, None::<&String>)?;
             return Ok(local);
         };
         m.state.t = self.solver.state.t;
@@ -207,12 +268,29 @@ impl<'c, const D: usize> Decomposed<'c, D> {
         m.state.boundary_work = self.solver.state.boundary_work;
         m.dt_last = self.solver.dt_last;
         let r = m.import_rows(&[rows], None, Vec::new());
-        r.map_err(|e| exchange(comm, e.to_string()))?;
+        // The other ranks wait for the mirror's rank: they stop with it if the import fails.
+        agree(comm, r.as_ref().err())?;
         m.fallbacks_total = sums[0];
         m.isolated_events = sums[2];
         let mut d = m.diagnostics();
         d.limited_total = sums[1];
         Ok(d)
+    }
+
+    /// The halo's reach: [`HALO_DEPTH`] largest search radii, 10 % more for supports that
+    /// grow within the step, plus the distance particles can close in the hops taken at the
+    /// end of the step (twice the fastest particle's last step, per hop).
+    fn reach(&self) -> f64 {
+        let comm = self.comm;
+        let r = all_max(comm, self.solver.search_radius_max());
+        let p = &self.solver.state.particles;
+        let o = self.solver.owned();
+        let v = (0..p.len())
+            .filter(|&i| o.is_empty() || o[i])
+            .map(|i| p.v[i].norm())
+            .fold(0.0, f64::max);
+        let v = all_max(comm, v);
+        HALO_DEPTH * (1.1 * r + 2.0 * v * self.solver.dt_last)
     }
 
     /// Local indices of the owned particles, in the global order.

@@ -933,7 +933,9 @@ impl<const D: usize> Solver<D> {
     /// the particle named is the one with the largest share of that energy.
     fn check_energy(&self) -> Result<(), SimulationError> {
         let limit = self.config.energy_growth_limit;
-        if limit.is_nan() || limit == f64::INFINITY {
+        // A rank of a decomposed run sees part of the energy: the run checks the sums of all
+        // ranks (`decomp::Decomposed::step_towards`).
+        if limit.is_nan() || limit == f64::INFINITY || !self.owned.is_empty() {
             return Ok(());
         }
         let p = &self.state.particles;
@@ -1067,6 +1069,37 @@ impl<const D: usize> Solver<D> {
             dt = 0.5 * remaining;
         }
         Ok(dt)
+    }
+
+    /// Kinetic and internal energy of the owned particles (in index order) and the
+    /// owned particle with the largest kinetic and the largest `|internal|` share: what a
+    /// decomposed run's energy guard sums over ranks.
+    pub(crate) fn owned_energies(&self) -> ((f64, f64), (f64, u32), (f64, u32)) {
+        let p = &self.state.particles;
+        let u = &self.state.u;
+        let (mut k, mut e) = (0.0, 0.0);
+        let (mut kmax, mut emax) = ((f64::NEG_INFINITY, u32::MAX), (f64::NEG_INFINITY, u32::MAX));
+        for i in (0..p.len()).filter(|&i| self.owns(i)) {
+            let ki = 0.5 * p.m[i] * p.v[i].norm_squared();
+            let ei = p.m[i] * u[i];
+            k += ki;
+            e += ei;
+            if ki > kmax.0 {
+                kmax = (ki, p.id[i]);
+            }
+            if ei.abs() > emax.0 {
+                emax = (ei.abs(), p.id[i]);
+            }
+        }
+        ((k, e), kmax, emax)
+    }
+
+    /// The energy-growth guard's bound, `energy_growth_limit (energy_scale0 + |W|)`, and the
+    /// limit (infinite or NaN: no guard).
+    pub(crate) fn energy_bound(&self) -> (f64, f64, f64) {
+        let limit = self.config.energy_growth_limit;
+        let scale = self.energy_scale0 + self.state.boundary_work.abs();
+        (limit * scale, limit, scale)
     }
 
     /// The largest search radius (support extent) of the owned particles, as of the last

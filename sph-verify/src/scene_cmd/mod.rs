@@ -99,17 +99,6 @@ pub fn run_scene_on(
     restart: Option<&Path>,
 ) -> Result<(), String> {
     let scene = Scene::from_file(path).map_err(|e| e.to_string())?;
-    if comm.size() > 1 {
-        ranks::refuse(&scene, restart.is_some())?;
-        if comm.rank() != 0 {
-            return match scene.dimension {
-                1 => ranks::worker::<1>(comm, &scene, interrupt, max_wall),
-                2 => ranks::worker::<2>(comm, &scene, interrupt, max_wall),
-                3 => ranks::worker::<3>(comm, &scene, interrupt, max_wall),
-                d => Err(format!("field `scene.dimension`: {d} is not 1, 2 or 3")),
-            };
-        }
-    }
     if let Some(w) = max_wall {
         if !(w.is_finite() && w >= 0.0) {
             return Err(format!(
@@ -121,6 +110,17 @@ pub fn run_scene_on(
         hash: scene_hash(&read_scene_text(path)?),
         from: restart,
     };
+    if comm.size() > 1 {
+        ranks::refuse(&scene, restart.is_some())?;
+        if comm.rank() != 0 {
+            return match scene.dimension {
+                1 => ranks::worker::<1>(comm, &scene, interrupt, max_wall),
+                2 => ranks::worker::<2>(comm, &scene, interrupt, max_wall),
+                3 => ranks::worker::<3>(comm, &scene, interrupt, max_wall),
+                d => Err(format!("field `scene.dimension`: {d} is not 1, 2 or 3")),
+            };
+        }
+    }
     match scene.dimension {
         1 => run_dim::<1>(comm, &scene, out_dir, progress, interrupt, max_wall, &r),
         2 => run_dim::<2>(comm, &scene, out_dir, progress, interrupt, max_wall, &r),

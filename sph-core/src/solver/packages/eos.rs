@@ -48,6 +48,13 @@ impl<const D: usize> Package<D> for Eos {
                         *pt = v;
                         None
                     }
+                    // A halo particle's state near the halo's edge is not the run's (METHOD.md
+                    // §17.2): its owner reports a real failure.
+                    Err(_) if !ctx.owns(i) => {
+                        *pr = 0.0;
+                        *pt = 0.0;
+                        None
+                    }
                     Err(e) => Some((i, e.to_string())),
                 },
             )
