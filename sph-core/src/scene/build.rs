@@ -5,6 +5,7 @@ use std::collections::HashMap;
 use std::fmt;
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
+use super::schema::MassRule;
 use super::validate::{fmt_point, num};
 use super::{Scene, SceneError, AXES};
 use crate::domain::Domain;
@@ -12,6 +13,7 @@ use crate::geometry::{self, BOUNDARY_TOLERANCE, MAX_LATTICE_POINTS};
 use crate::linalg::Vect;
 use crate::material::Material;
 use crate::particles::Particles;
+use crate::smoothing::SmoothingModel;
 use crate::solver::Geometry;
 
 /// The particles a scene describes, ready for the solver.
@@ -29,8 +31,9 @@ pub struct InitialState<const D: usize> {
     pub domain: Domain<D>,
 }
 
-/// A body's nominal volume (what its shapes say) against the volume its particles fill
-/// (`sum m / rho0`); per radian in RZ. See [`Scene::body_volumes`].
+/// A body's nominal volume (what its shapes say) against the volume its lattice points fill
+/// and the volume its masses give (`sum m / rho0`); per radian in RZ. See
+/// [`Scene::body_volumes`] and METHOD.md §14.5.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BodyVolume {
     /// Body name.
@@ -38,18 +41,35 @@ pub struct BodyVolume {
     /// The shapes' volume, if the body is one shape with a closed form (a union of several
     /// shapes may overlap: `None`).
     pub nominal: Option<f64>,
-    /// `sum m_i / rho0` over the body's particles.
+    /// The lattice's volume: the volume per lattice point summed over the body's particles
+    /// (in RZ weighted by each particle's initial `r`).
+    pub lattice: f64,
+    /// `sum m_i / rho0` over the body's particles: `nominal` where the masses were scaled
+    /// to it, `lattice` otherwise.
     pub filled: f64,
     /// `sum m_i`.
     pub mass: f64,
+    /// The factor the lattice masses were multiplied by (1 where they were kept).
+    pub mass_scale: f64,
 }
 
 impl BodyVolume {
-    /// `filled / nominal - 1`, if the nominal volume is known.
+    /// `lattice / nominal - 1`, if the nominal volume is known: how far the lattice misses
+    /// the geometry.
     pub fn rel_diff(&self) -> Option<f64> {
+        self.nominal.map(|v| self.lattice / v - 1.0)
+    }
+
+    /// `filled / nominal - 1`, if the nominal volume is known: how far the body's mass is
+    /// from `rho0` times its nominal volume (0 to round-off where the masses were scaled).
+    pub fn mass_rel_diff(&self) -> Option<f64> {
         self.nominal.map(|v| self.filled / v - 1.0)
     }
 }
+
+/// Lattice fits closer than this to the nominal volume are round-off: such bodies keep
+/// their lattice masses bit for bit ([`MassRule::Nominal`]).
+const MASS_SCALE_ROUNDOFF: f64 = 1e-9;
 
 /// The particles of a scene before they become `Particles<D>`.
 pub(super) struct Filled {
@@ -403,8 +423,45 @@ impl Scene {
         Ok(())
     }
 
-    /// Nominal against filled volume and the mass of every body of a built initial state
-    /// (how honestly the lattice resolves the geometry; in RZ per radian).
+    /// The nominal volume of body `k` (per radian in RZ): its one shape's closed form, or
+    /// `None` for a union of shapes or a shape without one.
+    fn nominal_volume(&self, k: usize) -> Option<f64> {
+        match self.bodies[k].shapes.as_slice() {
+            [s] if self.geometry == Geometry::Axisymmetric => s.measure_rz(),
+            [s] => Some(s.measure(self.dimension)),
+            _ => None,
+        }
+    }
+
+    /// The lattice volume of one particle at `x` (per radian in RZ: the cell area times `r`).
+    fn lattice_volume_at(&self, x: &[f64]) -> f64 {
+        let vol = self.volume_per_particle();
+        if self.geometry == Geometry::Axisymmetric {
+            vol * x[0]
+        } else {
+            vol
+        }
+    }
+
+    /// The factor body `k`'s lattice masses are multiplied by ([`MassRule`]), given the
+    /// volume its lattice points fill.
+    fn mass_scale(&self, k: usize, lattice: f64) -> f64 {
+        match (self.bodies[k].masses, self.nominal_volume(k)) {
+            (MassRule::Nominal, Some(v)) if lattice > 0.0 => {
+                let f = v / lattice;
+                if (f - 1.0).abs() > MASS_SCALE_ROUNDOFF {
+                    f
+                } else {
+                    1.0
+                }
+            }
+            _ => 1.0,
+        }
+    }
+
+    /// Nominal, lattice and filled volume and the mass of every body of a built initial
+    /// state (how honestly the lattice resolves the geometry, and whether the masses were
+    /// scaled to the nominal volume; in RZ per radian).
     pub fn body_volumes<const D: usize>(&self, init: &InitialState<D>) -> Vec<BodyVolume> {
         let p = &init.particles;
         self.bodies
@@ -412,20 +469,16 @@ impl Scene {
             .enumerate()
             .map(|(k, b)| {
                 let rho0 = self.materials[b.material].material.rho0;
-                let mass: f64 = (0..p.len())
-                    .filter(|&i| p.body[i] as usize == k)
-                    .map(|i| p.m[i])
-                    .sum();
-                let nominal = match b.shapes.as_slice() {
-                    [s] if self.geometry == Geometry::Axisymmetric => s.measure_rz(),
-                    [s] => Some(s.measure(self.dimension)),
-                    _ => None,
-                };
+                let of_body = || (0..p.len()).filter(|&i| p.body[i] as usize == k);
+                let mass: f64 = of_body().map(|i| p.m[i]).sum();
+                let lattice: f64 = of_body().map(|i| self.lattice_volume_at(p.x[i].as_slice())).sum();
                 BodyVolume {
                     name: b.name.clone(),
-                    nominal,
+                    nominal: self.nominal_volume(k),
+                    lattice,
                     filled: mass / rho0,
                     mass,
+                    mass_scale: self.mass_scale(k, lattice),
                 }
             })
             .collect()
@@ -433,7 +486,8 @@ impl Scene {
 
     /// Validate and fill the bodies: particles in body order, each body in lattice order
     /// (see [`crate::geometry`] for the anchoring); mass `rho0 * volume per lattice point`
-    /// (in RZ per radian, `rho0 r` times the cell area),
+    /// (in RZ per radian, `rho0 r` times the cell area), times the body's [`MassRule`]
+    /// factor (METHOD.md §14.5),
     /// density `rho0`, `G = I / (h_over_dx * dx)`, body id = index in `bodies`, material id =
     /// index in `materials`, velocity = the body's `velocity` plus its `velocity_field`;
     /// prescribed velocities from the groups. Errors if `D` is not the scene's dimension.
@@ -449,9 +503,17 @@ impl Scene {
             Some(f) => f,
             None => Arc::new(self.fill()?),
         };
+        // One factor per body scales its lattice masses to its nominal volume (MassRule).
+        let mut lattice = vec![0.0; self.bodies.len()];
+        for (i, p) in filled.x.iter().enumerate() {
+            lattice[filled.body[i] as usize] += self.lattice_volume_at(p);
+        }
+        let scale: Vec<f64> = (0..self.bodies.len())
+            .map(|k| self.mass_scale(k, lattice[k]))
+            .collect();
         let vol = self.volume_per_particle();
-        // In RZ the lattice cell is an area and the mass is per radian: rho0 r A.
         let rz = self.geometry == Geometry::Axisymmetric;
+        let model = self.smoothing_model();
         let h = self.h();
         let fields = self
             .bodies
@@ -479,12 +541,27 @@ impl Scene {
                     )
                 })?;
             }
+            // In RZ the lattice cell is an area and the mass is per radian: rho0 r A.
+            let lattice_m = mat.rho0 * vol * if rz { p[0] } else { 1.0 };
+            let (m, h_i) = if scale[k] == 1.0 {
+                (lattice_m, h)
+            } else {
+                // Density-scaled smoothing follows the particle volume m / rho: start it
+                // where the model puts it, h = eta (m / rho0)^(1/D).
+                let h_i = match model {
+                    SmoothingModel::DensityScaled { eta } => {
+                        eta * (lattice_m * scale[k] / mat.rho0).powf(1.0 / D as f64)
+                    }
+                    _ => h,
+                };
+                (lattice_m * scale[k], h_i)
+            };
             particles.push(
                 Vect::<D>::from_fn(|k, _| p[k]),
                 Vect::<D>::from_fn(|k, _| v[k]),
-                mat.rho0 * vol * if rz { p[0] } else { 1.0 },
+                m,
                 mat.rho0,
-                h,
+                h_i,
                 filled.body[i],
                 b.material as u32,
             );
@@ -573,8 +650,9 @@ shapes = [ {shape} ]
                     (n * v - area).abs() <= 4.0 * std::f64::consts::PI * r * d,
                     "{lattice} r {r}: {n}"
                 );
+                // The masses are scaled to the disk's area (MassRule::Nominal).
                 let mass: f64 = st.particles.m.iter().sum();
-                assert!((mass - rho0 * n * v).abs() < 1e-9 * mass);
+                assert!((mass - rho0 * area).abs() < 1e-9 * mass);
                 // Density-scaled smoothing gives h = h_over_dx dx at the initial density.
                 let SmoothingModel::DensityScaled { eta } = s.smoothing_model() else {
                     panic!()
@@ -612,6 +690,84 @@ shapes = [ {shape} ]
             v.rel_diff()
         );
         assert!(expected > 0.02, "{expected}");
+        // By default the masses are scaled to the nominal volume (METHOD.md §14.5).
+        assert!(
+            v.mass_rel_diff().unwrap().abs() < 1e-12,
+            "{:?}",
+            v.mass_rel_diff()
+        );
+        assert!((v.mass_scale * (1.0 + expected) - 1.0).abs() < 1e-12);
+        // The RZ bar needs no factor: its masses stay the lattice's bit for bit.
+        assert_eq!(rz.body_volumes(&rz.build::<2>().unwrap())[0].mass_scale, 1.0);
+    }
+
+    /// `masses = "nominal"` (the default) scales a disk's lattice masses to `rho0 pi R^2`,
+    /// `"lattice"` keeps `rho0 dx^2` per particle; a box the lattice fills exactly keeps
+    /// its masses bit for bit either way; density-scaled smoothing starts each scaled
+    /// particle at `h = eta (m / rho0)^(1/2)`; a bad value names the field.
+    #[test]
+    fn body_masses_scale_to_the_nominal_volume_unless_lattice() {
+        let text = |masses: &str| {
+            format!(
+                r#"
+[scene]
+name = "masses"
+dimension = 2
+[discretisation]
+dx = 0.1
+lattice = "square"
+h_over_dx = 1.3
+smoothing = "density-scaled"
+correction = "fpm"
+[time]
+end = 1.0
+[[materials]]
+name = "m"
+preset = "aluminium-howell-ball"
+[[bodies]]
+name = "disk"
+material = "m"
+{masses}
+shapes = [ {{ type = "disk", centre = [0.0, 0.0], radius = 0.73 }} ]
+[[bodies]]
+name = "plate"
+material = "m"
+{masses}
+shapes = [ {{ type = "box", min = [-1.0, -2.0], max = [1.0, -1.0] }} ]
+"#
+            )
+        };
+        let rho0 = 2785.0;
+        let nominal = parse(&text("")).unwrap();
+        let lattice = parse(&text("masses = \"lattice\"")).unwrap();
+        let (a, b) = (nominal.build::<2>().unwrap(), lattice.build::<2>().unwrap());
+        let (va, vb) = (nominal.body_volumes(&a), lattice.body_volumes(&b));
+        let disk_area = std::f64::consts::PI * 0.73 * 0.73;
+        assert!((va[0].mass - rho0 * disk_area).abs() < 1e-12 * va[0].mass);
+        assert!(va[0].rel_diff().unwrap().abs() > 1e-3, "{:?}", va[0]);
+        assert_eq!(va[0].lattice, vb[0].lattice);
+        assert!((vb[0].filled - vb[0].lattice).abs() < 1e-12 * vb[0].lattice);
+        assert_eq!(vb[0].mass_scale, 1.0);
+        let n_disk = (0..a.particles.len())
+            .filter(|&i| a.particles.body[i] == 0)
+            .count();
+        let eta = 1.3;
+        for i in 0..a.particles.len() {
+            assert_eq!(a.particles.x[i], b.particles.x[i]);
+            if i < n_disk {
+                assert!((b.particles.m[i] - rho0 * 0.01).abs() < 1e-12 * rho0);
+                let h = eta * (a.particles.m[i] / rho0).sqrt();
+                let h_built = 1.0 / a.particles.g[i][(0, 0)];
+                assert!((h_built - h).abs() < 1e-12 * h, "{h_built} {h}");
+            } else {
+                // 20 x 10 cells of 0.1: filled exactly, so no factor.
+                assert_eq!(a.particles.m[i].to_bits(), b.particles.m[i].to_bits());
+                assert_eq!(a.particles.g[i], b.particles.g[i]);
+            }
+        }
+        assert_eq!(va[1].mass_scale, 1.0);
+        let e = parse(&text("masses = \"cells\"")).unwrap_err().to_string();
+        assert!(e.contains("bodies[0].masses") && e.contains("lattice"), "{e}");
     }
 
     #[test]
@@ -629,7 +785,9 @@ shapes = [ {shape} ]
                 .fold(f64::INFINITY, f64::min);
             assert!((nearest - 1.0).abs() < 1e-12, "{nearest}");
         }
-        assert!((st.particles.m[0] - 7870.0 * 0.5 * 3f64.sqrt()).abs() < 1e-9);
+        // Lattice mass rho0 sqrt(3)/2 dx^2, times body 0's factor to its nominal volume.
+        let scale = s.body_volumes(&st)[0].mass_scale;
+        assert!((st.particles.m[0] / scale - 7870.0 * 0.5 * 3f64.sqrt()).abs() < 1e-9);
     }
 
     #[test]

@@ -342,6 +342,10 @@ impl Ctx<'_> {
                 velocity: b.velocity.unwrap_or_else(|| vec![0.0; dimension]),
                 velocity_field,
                 shapes,
+                masses: match b.masses {
+                    None | Some(RawMassRule::Nominal) => MassRule::Nominal,
+                    Some(RawMassRule::Lattice) => MassRule::Lattice,
+                },
             });
         }
 

@@ -47,8 +47,8 @@ pub use crate::solver::{ContactMode, EnergyUpdate, Viscosity};
 use build::FillCache;
 pub use build::{BodyVolume, InitialState};
 pub use schema::{
-    Body, Discretisation, Group, GroupKind, Output, Probe, Profile, SceneDomain, SceneMaterial, SineField,
-    SmoothingKind, TimeControl, VelocityField, Wall,
+    Body, Discretisation, Group, GroupKind, MassRule, Output, Probe, Profile, SceneDomain, SceneMaterial,
+    SineField, SmoothingKind, TimeControl, VelocityField, Wall,
 };
 
 use convert::Ctx;

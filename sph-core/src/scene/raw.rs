@@ -117,6 +117,14 @@ pub(super) struct RawBody {
     pub(super) velocity: Option<Vec<f64>>,
     pub(super) velocity_field: Option<RawVelocityField>,
     pub(super) shapes: Vec<RawShape>,
+    pub(super) masses: Option<RawMassRule>,
+}
+
+#[derive(Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub(super) enum RawMassRule {
+    Nominal,
+    Lattice,
 }
 
 #[derive(Clone, Copy, Deserialize, PartialEq, Eq)]

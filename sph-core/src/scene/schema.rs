@@ -142,6 +142,23 @@ pub struct Body {
     pub velocity_field: Option<VelocityField>,
     /// `shapes`: the body is the union of these primitives (non-empty).
     pub shapes: Vec<Shape>,
+    /// `masses` (optional, default `"nominal"`): how the particle masses are set.
+    pub masses: MassRule,
+}
+
+/// How a body's particle masses are set (`bodies[i].masses`; METHOD.md §14.5).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MassRule {
+    /// `"nominal"` (the default): the lattice masses scaled by one factor so that the body's
+    /// mass is `rho0` times its nominal volume (what its shape says), where the body is one
+    /// shape with a closed-form volume ([`Scene::body_volumes`]); lattice masses otherwise,
+    /// and where the lattice already fills the nominal volume to 1e-9 (round-off: those
+    /// bodies keep their lattice masses bit for bit).
+    #[default]
+    Nominal,
+    /// `"lattice"`: `rho0` times the volume per lattice point (per radian in RZ, times `r`),
+    /// so the body's mass is that of the cells its particles fill.
+    Lattice,
 }
 
 /// The parameters of a sine velocity field (`VelocityField::Sine`):

@@ -450,21 +450,9 @@ impl<const D: usize> Solver<D> {
     /// bit-identity is judged on.
     pub fn state_bits(&self) -> Result<Vec<u64>, String> {
         let st = &self.state;
-        let p = &st.particles;
-        let mut b: Vec<u64> = Vec::new();
-        for i in 0..p.len() {
-            b.extend(
-                p.x[i]
-                    .iter()
-                    .chain(p.v[i].iter())
-                    .chain(p.g[i].iter())
-                    .map(|v| v.to_bits()),
-            );
-            b.extend([p.rho[i].to_bits(), st.u[i].to_bits(), p.id[i] as u64]);
-        }
-        for r in st.fields.to_records()? {
-            b.extend(r.bytes.iter().map(|&x| x as u64));
-        }
+        // The per-particle part is the rows' (one definition of what a particle's state is).
+        let all: Vec<usize> = (0..st.particles.len()).collect();
+        let mut b = self.export_rows(&all).state_bits()?;
         let d = self.diagnostics();
         b.extend(
             [

@@ -440,19 +440,23 @@ fn plan_dim<const D: usize>(scene: &Scene) -> Result<String, String> {
     };
     let _ = writeln!(
         s,
-        "bodies: nominal volume (the shapes) against filled (sum m / rho0){per}:"
+        "bodies: nominal volume (the shapes), lattice (the cells filled) and filled (sum m / \
+         rho0){per}; masses scaled to the nominal volume unless the body says masses = \
+         \"lattice\" (METHOD.md §14.5):"
     );
     for b in scene.body_volumes(&init) {
         let _ = writeln!(
             s,
-            "  {}: nominal {}, filled {:.6e} ({}), mass {:.6e} kg",
+            "  {}: nominal {}, lattice {:.6e} ({}), filled {:.6e}, mass {:.6e} kg, mass scale {}",
             b.name,
             b.nominal
                 .map_or_else(|| "n/a (several shapes)".into(), |v| format!("{v:.6e}")),
-            b.filled,
+            b.lattice,
             b.rel_diff()
                 .map_or_else(|| "-".into(), |d| format!("{:+.2} %", 100.0 * d)),
-            b.mass
+            b.filled,
+            b.mass,
+            b.mass_scale
         );
     }
     let fields = solver.state.fields.describe();
@@ -544,9 +548,12 @@ fn run_dim<const D: usize>(
                     serde_json::json!({
                         "name": b.name,
                         "nominal_volume": b.nominal,
+                        "lattice_volume": b.lattice,
+                        "lattice_rel_diff": b.rel_diff(),
                         "filled_volume": b.filled,
-                        "filled_rel_diff": b.rel_diff(),
+                        "filled_rel_diff": b.mass_rel_diff(),
                         "mass": b.mass,
+                        "mass_scale": b.mass_scale,
                     })
                 })
                 .collect();
