@@ -472,6 +472,18 @@ impl CheckReport {
         self
     }
 
+    /// The `## Criteria` section: the heading and [`crate::study::criteria_table`].
+    pub fn criteria_section(&mut self, criteria: &[crate::study::Criterion]) -> &mut Self {
+        self.md("## Criteria\n");
+        self.md(crate::study::criteria_table(criteria))
+    }
+
+    /// The run counts every study reports: metrics `runs_total` and `runs_failed`.
+    pub fn run_counts(&mut self, total: usize, failed: usize) -> &mut Self {
+        self.metric("runs_total", total as f64);
+        self.metric("runs_failed", failed as f64)
+    }
+
     /// Add a table.
     pub fn table(&mut self, table: Table) -> &mut Self {
         self.tables.push(table);

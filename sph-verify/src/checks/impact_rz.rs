@@ -45,7 +45,7 @@ use crate::check::{Cell, Check, CheckContext, CheckError, CheckReport, Table, Ti
 use crate::format::{fmt_num, md_table};
 use crate::impact_metrics::{impact_metrics, ImpactGeometry, ImpactMetrics};
 use crate::plot::{self, Series};
-use crate::study::{all_required_met, criteria_table, unmet_required, Criterion, Refinement, Weight};
+use crate::study::{all_required_met, unmet_required, Criterion, Refinement, Weight};
 
 /// Energy-budget error bound `|E - E0| / K0` of every run at every output (round-off: the
 /// update is energy-exact, METHOD.md §16, and the RZ Taylor bar stays at 1e-14).

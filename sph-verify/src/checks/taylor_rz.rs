@@ -41,7 +41,7 @@ use crate::check::{Cell, Check, CheckContext, CheckError, CheckReport, Table, Ti
 use crate::checks::taylor_anvil::{LENGTH_BAND_MM, LENGTH_REF_MM, RADIUS_BAND_MM, RADIUS_REF_MM};
 use crate::format::{fmt_num, md_table};
 use crate::plot::{self, Series};
-use crate::study::{all_required_met, criteria_table, unmet_required, Criterion, Refinement, Weight};
+use crate::study::{all_required_met, unmet_required, Criterion, Refinement, Weight};
 
 mod report;
 use report::report;

@@ -126,10 +126,9 @@ fn run_metrics<'a>(
     let ok_runs: Vec<&RunResult> = runs.iter().filter(|r| r.measured()).collect();
     let completed = runs.iter().filter(|r| r.ok()).count();
     let failed_runs: Vec<&RunResult> = runs.iter().filter(|r| !r.ok()).collect();
-    rep.metric("runs_total", runs.len() as f64);
-    rep.metric(
-        "runs_failed",
-        failed_runs.iter().filter(|r| stopped_stable(r)).count() as f64,
+    rep.run_counts(
+        runs.len(),
+        failed_runs.iter().filter(|r| stopped_stable(r)).count(),
     );
     rep.metric(
         "runs_stopped_after_unstable",

@@ -209,8 +209,7 @@ fn runs_table(runs: &[Outcome]) -> Table {
 
 /// The metrics that count runs and failures, and the largest energy error.
 fn run_count_metrics(rep: &mut CheckReport, runs: &[Outcome], tally: &Tally) {
-    rep.metric("runs_total", runs.len() as f64);
-    rep.metric("runs_failed", tally.failed.len() as f64);
+    rep.run_counts(runs.len(), tally.failed.len());
     rep.metric("runs_failed_method", tally.method_failed.len() as f64);
     rep.metric("runs_failed_baseline", tally.baseline_failed.len() as f64);
     rep.metric("runs_baseline", count_role(runs, false) as f64);

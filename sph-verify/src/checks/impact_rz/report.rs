@@ -19,12 +19,10 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
         claims.iter().filter(|c| c[4].starts_with("yes")).count() as f64,
     );
     rep.metric("claims_total", claims.len() as f64);
-    rep.metric("runs_total", runs.len() as f64);
-    rep.metric("runs_failed", failed as f64);
+    rep.run_counts(runs.len(), failed);
 
     intro_md(&mut rep, plan);
-    rep.md("## Criteria\n");
-    rep.md(criteria_table(&crit));
+    rep.criteria_section(&crit);
     refinement_md(&mut rep, &seqs);
     claims_md(&mut rep, &claims);
     runs_md(&mut rep, runs);

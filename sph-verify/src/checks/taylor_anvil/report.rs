@@ -34,8 +34,7 @@ pub(super) fn build_report(
     let finest = plan.ns.iter().copied().max().unwrap_or(0);
     let (mut target_lines, target_met) = finest_targets(&mut rep, runs, finest);
     target_lines.extend(scalar_only_target(&mut rep, runs, finest));
-    rep.metric("runs_total", runs.len() as f64);
-    rep.metric("runs_failed", failed.len() as f64);
+    rep.run_counts(runs.len(), failed.len());
     rep.metric("runs_failed_method", method_failed.len() as f64);
     rep.metric("runs_failed_baseline", baseline_failed.len() as f64);
     rep.metric("runs_baseline", (runs.len() - method_count(runs)) as f64);

@@ -14,15 +14,10 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
     model_metrics(&mut rep, &models);
     let finest = finest_n(plan);
     rep.metric("taylor_rz_finest_r0_over_dx", finest as f64);
-    rep.metric("runs_total", runs.len() as f64);
-    rep.metric(
-        "runs_failed",
-        runs.iter().filter(|(_, r)| r.error.is_some()).count() as f64,
-    );
+    rep.run_counts(runs.len(), runs.iter().filter(|(_, r)| r.error.is_some()).count());
 
     intro_md(&mut rep);
-    rep.md("## Criteria\n");
-    rep.md(criteria_table(&crit));
+    rep.criteria_section(&crit);
     refinement_md(&mut rep, &models);
     if !plan.stabilised.is_empty() {
         stabilisation_md(&mut rep, plan, runs);

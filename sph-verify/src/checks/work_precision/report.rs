@@ -12,7 +12,7 @@ use super::{
 use crate::check::{Cell, CheckReport, Table, Tier};
 use crate::format::{fmt_num, md_table};
 use crate::plot::{self, Series};
-use crate::study::{all_required_met, criteria_table, unmet_required, Criterion, Weight};
+use crate::study::{all_required_met, unmet_required, Criterion, Weight};
 
 const PROBLEMS: [Problem; 2] = [Problem::Taylor, Problem::Impact800];
 
@@ -187,15 +187,10 @@ pub(super) fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)]) -> CheckRepor
         .min_by(|a, b| a.1.total_cmp(&b.1));
     verdict(&mut rep, plan, &crit, recommended);
     headline_metrics(&mut rep, &results, recommended);
-    rep.metric("runs_total", runs.len() as f64);
-    rep.metric(
-        "runs_failed",
-        runs.iter().filter(|(_, r)| r.error.is_some()).count() as f64,
-    );
+    rep.run_counts(runs.len(), runs.iter().filter(|(_, r)| r.error.is_some()).count());
 
     intro_md(&mut rep);
-    rep.md("## Criteria\n");
-    rep.md(criteria_table(&crit));
+    rep.criteria_section(&crit);
     for r in &results {
         problem_md(&mut rep, r);
     }
