@@ -87,10 +87,21 @@ fn scatter_plot(
     Ok(buf)
 }
 
+/// The study's SVG plots: dispersion per h, omega against k, the 8x8 spectra, jittered
+/// modes against the lattice curve and Brillouin-zone maps of the unstable regions.
 pub(super) fn plots(st: &Study) -> Result<Vec<Plot>, PlotError> {
+    let mut out = dispersion_plots(st)?;
+    out.push(omega_plot(st)?);
+    out.push(spectrum_plot(st)?);
+    out.extend(jittered_plots(st)?);
+    out.extend(bz_plots(st));
+    Ok(out)
+}
+
+/// The dispersion ratio omega / (c k) along x, one plot per h.
+fn dispersion_plots(st: &Study) -> Result<Vec<Plot>, PlotError> {
     let z = Prestress::Zero;
     let mut out = Vec::new();
-    // Dispersion ratio along x per h.
     for eta in ETAS {
         let mut series = Vec::new();
         for v in Variant::ALL {
@@ -123,80 +134,90 @@ pub(super) fn plots(st: &Study) -> Result<Vec<Plot>, PlotError> {
         )?;
         out.push(Plot::new(format!("linear_stability_dispersion_h{eta}"), svg));
     }
-    // omega against k, with the continuum.
-    {
-        let mut series = Vec::new();
-        let kmax = std::f64::consts::PI;
-        series.push(Series::reference(
-            "continuum L",
-            vec![(0.0, 0.0), (kmax, c_l() * kmax)],
+    Ok(out)
+}
+
+/// omega against k along x for three variants, with the continuum.
+fn omega_plot(st: &Study) -> Result<Plot, PlotError> {
+    let z = Prestress::Zero;
+    let mut series = Vec::new();
+    let kmax = std::f64::consts::PI;
+    series.push(Series::reference(
+        "continuum L",
+        vec![(0.0, 0.0), (kmax, c_l() * kmax)],
+    ));
+    series.push(Series::reference(
+        "continuum S",
+        vec![(0.0, 0.0), (kmax, c_s() * kmax)],
+    ));
+    for (eta, v) in [
+        (1.2, Variant::Fpm),
+        (1.5, Variant::Fpm),
+        (1.2, Variant::FpmStabilised),
+    ] {
+        let Some(b) = st.bloch(2, eta, v, z) else { continue };
+        let (_, pts) = &b.curves[0];
+        let w = |r: f64, c: f64, k: f64| r * c * k;
+        series.push(Series::new(
+            format!("{} h={eta} L", v.name()),
+            std::iter::once((0.0, 0.0))
+                .chain(pts.iter().map(|p| (p.0, w(p.1, c_l(), p.0))))
+                .collect(),
         ));
-        series.push(Series::reference(
-            "continuum S",
-            vec![(0.0, 0.0), (kmax, c_s() * kmax)],
+        series.push(Series::new(
+            format!("{} h={eta} S", v.name()),
+            std::iter::once((0.0, 0.0))
+                .chain(pts.iter().filter_map(|p| p.2.map(|s| (p.0, w(s, c_s(), p.0)))))
+                .collect(),
         ));
-        for (eta, v) in [
-            (1.2, Variant::Fpm),
-            (1.5, Variant::Fpm),
-            (1.2, Variant::FpmStabilised),
-        ] {
-            let Some(b) = st.bloch(2, eta, v, z) else { continue };
-            let (_, pts) = &b.curves[0];
-            let w = |r: f64, c: f64, k: f64| r * c * k;
-            series.push(Series::new(
-                format!("{} h={eta} L", v.name()),
-                std::iter::once((0.0, 0.0))
-                    .chain(pts.iter().map(|p| (p.0, w(p.1, c_l(), p.0))))
-                    .collect(),
-            ));
-            series.push(Series::new(
-                format!("{} h={eta} S", v.name()),
-                std::iter::once((0.0, 0.0))
-                    .chain(pts.iter().filter_map(|p| p.2.map(|s| (p.0, w(s, c_s(), p.0)))))
-                    .collect(),
-            ));
-        }
-        let svg = linear(
-            "2D dispersion along x: omega (units c_S / dx) against k dx",
-            "k dx",
-            "omega dx / c_S",
-            &series,
-        )?;
-        out.push(Plot::new("linear_stability_omega", svg));
     }
-    // Sorted spectra of the 8x8 lattices.
-    {
-        let mut series = Vec::new();
-        for (eta, jit, v) in [
-            (1.2, false, Variant::Fpm),
-            (1.5, false, Variant::Fpm),
-            (1.2, true, Variant::Fpm),
-            (1.5, true, Variant::Fpm),
-            (1.2, false, Variant::None),
-            (1.5, false, Variant::FpmStabilised),
-            (1.5, true, Variant::FpmStabilised),
-        ] {
-            let Some(c) = st.case(2, 8, eta, jit, v, z) else {
-                continue;
-            };
-            series.push(Series::new(
-                format!("{} h={eta} {}", v.name(), c.spec.lattice.set_name()),
-                c.ratios
-                    .iter()
-                    .enumerate()
-                    .map(|(i, r)| ((i + 1) as f64, r.abs().max(1e-17)))
-                    .collect(),
-            ));
-        }
-        let svg = crate::plot::loglog(
-            "8x8 periodic lattice, unstressed: |lambda| / lambda_max (ascending; floored at 1e-17)",
-            "mode number",
-            "|lambda| / lambda_max",
-            &series,
-        )?;
-        out.push(Plot::new("linear_stability_spectrum_8x8", svg));
+    let svg = linear(
+        "2D dispersion along x: omega (units c_S / dx) against k dx",
+        "k dx",
+        "omega dx / c_S",
+        &series,
+    )?;
+    Ok(Plot::new("linear_stability_omega", svg))
+}
+
+/// The sorted spectra of the 8x8 unstressed lattices.
+fn spectrum_plot(st: &Study) -> Result<Plot, PlotError> {
+    let z = Prestress::Zero;
+    let mut series = Vec::new();
+    for (eta, jit, v) in [
+        (1.2, false, Variant::Fpm),
+        (1.5, false, Variant::Fpm),
+        (1.2, true, Variant::Fpm),
+        (1.5, true, Variant::Fpm),
+        (1.2, false, Variant::None),
+        (1.5, false, Variant::FpmStabilised),
+        (1.5, true, Variant::FpmStabilised),
+    ] {
+        let Some(c) = st.case(2, 8, eta, jit, v, z) else {
+            continue;
+        };
+        series.push(Series::new(
+            format!("{} h={eta} {}", v.name(), c.spec.lattice.set_name()),
+            c.ratios
+                .iter()
+                .enumerate()
+                .map(|(i, r)| ((i + 1) as f64, r.abs().max(1e-17)))
+                .collect(),
+        ));
     }
-    // Jittered modes against the lattice curve.
+    let svg = crate::plot::loglog(
+        "8x8 periodic lattice, unstressed: |lambda| / lambda_max (ascending; floored at 1e-17)",
+        "mode number",
+        "|lambda| / lambda_max",
+        &series,
+    )?;
+    Ok(Plot::new("linear_stability_spectrum_8x8", svg))
+}
+
+/// The jittered lattice's modes against the regular lattice's curve, one plot per h.
+fn jittered_plots(st: &Study) -> Result<Vec<Plot>, PlotError> {
+    let z = Prestress::Zero;
+    let mut out = Vec::new();
     for eta in ETAS {
         let n = st
             .cases
@@ -243,7 +264,12 @@ pub(super) fn plots(st: &Study) -> Result<Vec<Plot>, PlotError> {
         )?;
         out.push(Plot::new(format!("linear_stability_jittered_modes_h{eta}"), svg));
     }
-    // Brillouin-zone maps of the unstable regions.
+    Ok(out)
+}
+
+/// Brillouin-zone maps of the unstable regions under tension and compression.
+fn bz_plots(st: &Study) -> Vec<Plot> {
+    let mut out = Vec::new();
     for (eta, p) in [(1.2, Prestress::Tension), (1.5, Prestress::Compression)] {
         let Some(b) = st.bloch(2, eta, Variant::Fpm, p) else {
             continue;
@@ -288,5 +314,5 @@ pub(super) fn plots(st: &Study) -> Result<Vec<Plot>, PlotError> {
             svg,
         ));
     }
-    Ok(out)
+    out
 }

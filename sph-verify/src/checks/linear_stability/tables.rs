@@ -5,7 +5,41 @@ use sph_core::linear_stability::*;
 use super::study::Study;
 use crate::check::{Cell, Table};
 
+/// The study's four CSV tables: spectra, Bloch analysis, dispersion curves and modes.
 pub(super) fn tables(st: &Study) -> Vec<Table> {
+    vec![
+        spectra_table(st),
+        bloch_table(st),
+        dispersion_table(st),
+        modes_table(st),
+    ]
+}
+
+/// A number, or an empty cell when there is none.
+fn opt(x: Option<f64>) -> Cell {
+    x.map_or(Cell::Text(String::new()), Cell::Num)
+}
+
+/// A finite number, or an empty cell.
+fn finite(x: f64) -> Cell {
+    if x.is_finite() {
+        Cell::Num(x)
+    } else {
+        Cell::Text(String::new())
+    }
+}
+
+/// The stabilisation's alpha, empty for a variant without stabilisation.
+fn alpha_cell(stabilised: bool, alpha: f64) -> Cell {
+    if stabilised {
+        Cell::Num(alpha)
+    } else {
+        Cell::Text(String::new())
+    }
+}
+
+/// `linear_stability_spectra.csv`: one row per case (lattice, variant, spectrum summary).
+fn spectra_table(st: &Study) -> Table {
     let mut spectra = Table::new(
         "linear_stability_spectra",
         &[
@@ -47,14 +81,6 @@ pub(super) fn tables(st: &Study) -> Vec<Table> {
             "eigen_s",
         ],
     );
-    let o = |x: Option<f64>| -> Cell { x.map_or(Cell::Text(String::new()), Cell::Num) };
-    let nz = |x: f64| -> Cell {
-        if x.is_finite() {
-            Cell::Num(x)
-        } else {
-            Cell::Text(String::new())
-        }
-    };
     for c in &st.cases {
         let s = &c.spec;
         spectra.push(vec![
@@ -65,11 +91,7 @@ pub(super) fn tables(st: &Study) -> Vec<Table> {
             s.variant.name().into(),
             s.prestress.name().into(),
             s.volume.name().into(),
-            if s.variant.stabilised() {
-                Cell::Num(s.alpha)
-            } else {
-                Cell::Text(String::new())
-            },
+            alpha_cell(s.variant.stabilised(), s.alpha),
             c.particles.into(),
             c.dof.into(),
             c.mean_neighbours.into(),
@@ -83,23 +105,28 @@ pub(super) fn tables(st: &Study) -> Vec<Table> {
             c.complex.into(),
             c.zero.into(),
             c.spurious.into(),
-            nz(c.cluster.0),
-            nz(c.cluster.1),
-            nz(c.after_cluster),
-            nz(c.softest_nonzero_ratio),
-            o(c.softest_non_nyquist.map(|x| x.0)),
-            o(c.softest_non_nyquist.map(|x| x.1)),
-            o(c.acoustic_ratio),
-            o(c.cluster_nyquist_share),
-            o(c.cluster_edge_share),
-            o(c.zero_mode_gradient_ratio),
+            finite(c.cluster.0),
+            finite(c.cluster.1),
+            finite(c.after_cluster),
+            finite(c.softest_nonzero_ratio),
+            opt(c.softest_non_nyquist.map(|x| x.0)),
+            opt(c.softest_non_nyquist.map(|x| x.1)),
+            opt(c.acoustic_ratio),
+            opt(c.cluster_nyquist_share),
+            opt(c.cluster_edge_share),
+            opt(c.zero_mode_gradient_ratio),
             c.residual.into(),
-            o(c.fd_vs_analytic),
-            o(c.bloch_vs_full),
+            opt(c.fd_vs_analytic),
+            opt(c.bloch_vs_full),
             c.assembly_s.into(),
             c.eigen_s.into(),
         ]);
     }
+    spectra
+}
+
+/// `linear_stability_bloch.csv`: one row per Bloch analysis (long waves, Brillouin zone).
+fn bloch_table(st: &Study) -> Table {
     let mut bloch = Table::new(
         "linear_stability_bloch",
         &[
@@ -132,15 +159,11 @@ pub(super) fn tables(st: &Study) -> Vec<Table> {
             s.variant.name().into(),
             s.prestress.name().into(),
             s.volume.name().into(),
-            if s.variant.stabilised() {
-                Cell::Num(s.alpha)
-            } else {
-                Cell::Text(String::new())
-            },
+            alpha_cell(s.variant.stabilised(), s.alpha),
             b.box_n.into(),
             b.extent.into(),
             b.long_wave.0.into(),
-            o(b.long_wave.1),
+            opt(b.long_wave.1),
             b.bz_min.into(),
             b.bz_min_k
                 .iter()
@@ -158,11 +181,16 @@ pub(super) fn tables(st: &Study) -> Vec<Table> {
                 .collect::<Vec<_>>()
                 .join(" ")
                 .into(),
-            o(b.edge_band),
+            opt(b.edge_band),
             b.imag_rel.into(),
             b.seconds.into(),
         ]);
     }
+    bloch
+}
+
+/// `linear_stability_dispersion.csv`: the dispersion curves of every Bloch analysis.
+fn dispersion_table(st: &Study) -> Table {
     let mut disp = Table::new(
         "linear_stability_dispersion",
         &[
@@ -188,19 +216,20 @@ pub(super) fn tables(st: &Study) -> Vec<Table> {
                     s.variant.name().into(),
                     s.prestress.name().into(),
                     s.volume.name().into(),
-                    if s.variant.stabilised() {
-                        Cell::Num(s.alpha)
-                    } else {
-                        Cell::Text(String::new())
-                    },
+                    alpha_cell(s.variant.stabilised(), s.alpha),
                     dir.as_str().into(),
                     k.into(),
                     l.into(),
-                    o(sh),
+                    opt(sh),
                 ]);
             }
         }
     }
+    disp
+}
+
+/// `linear_stability_modes.csv`: the modes of the 2D fpm cases (unstabilised or at the default alpha).
+fn modes_table(st: &Study) -> Table {
     let mut modes = Table::new(
         "linear_stability_modes",
         &[
@@ -250,5 +279,5 @@ pub(super) fn tables(st: &Study) -> Vec<Table> {
             ]);
         }
     }
-    vec![spectra, bloch, disp, modes]
+    modes
 }
