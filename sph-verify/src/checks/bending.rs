@@ -37,7 +37,7 @@ use sph_core::scene::{Scene, SmoothingKind};
 use crate::check::{Cell, Check, CheckContext, CheckError, CheckReport, Table, Tier};
 use crate::format::{fmt_num, md_table};
 use crate::plot::{self, Series};
-use crate::study::{all_required_met, criteria_table, unmet_required, Criterion, Weight};
+use crate::study::{all_required_met, unmet_required, Criterion, Weight};
 
 /// Energy-budget error bound `|E - E0| / K0` of every run (round-off).
 pub const ENERGY_TOL: f64 = 1e-12;
@@ -493,14 +493,28 @@ impl Check for Bending {
     }
 }
 
+/// The report: verdict, summary metrics, setup, criteria, period table, runs and plots.
 fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) -> CheckReport {
     let mut rep = CheckReport::new("bending", tier);
     rep.energy_norm(EnergyNorm::InitialKinetic);
     let models = model_results(plan, runs, refs);
     let crit = criteria(plan, runs, &models);
     rep.criteria_metrics(&crit);
-    let pass = all_required_met(&crit);
-    let unmet = unmet_required(&crit);
+    verdict(&mut rep, plan, &models, &crit);
+    summary_metrics(&mut rep, runs, &models, refs);
+    rep.md(intro(refs));
+    rep.criteria_section(&crit);
+    period_section(&mut rep, &models);
+    runs_section(&mut rep, runs, refs);
+    err_plots(&mut rep, plan, runs, refs);
+    tip_plot(&mut rep, plan, runs, refs);
+    rep
+}
+
+/// The verdict: smoke test or validation, with the stabilised models' finest period errors.
+fn verdict(rep: &mut CheckReport, plan: &Plan, models: &[ModelResult], crit: &[Criterion]) {
+    let pass = all_required_met(crit);
+    let unmet = unmet_required(crit);
     let headline = models
         .iter()
         .filter(|m| m.stabilised)
@@ -525,20 +539,23 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) -> Che
     if !plan.validate {
         rep.smoke_test();
     }
+}
+
+/// The reference periods, the observed orders and the run counts as metrics.
+fn summary_metrics(rep: &mut CheckReport, runs: &[(Job, Row)], models: &[ModelResult], refs: (f64, f64)) {
     rep.metric("period_thin_plate_ms", refs.0 * 1e3);
     rep.metric("period_timoshenko_ms", refs.1 * 1e3);
-    for m in &models {
+    for m in models {
         if let Some(p) = m.order {
             rep.metric(format!("bending_{}_period_observed_order", m.name), p);
         }
     }
-    rep.metric("runs_total", runs.len() as f64);
-    rep.metric(
-        "runs_failed",
-        runs.iter().filter(|(_, r)| r.error.is_some()).count() as f64,
-    );
+    rep.run_counts(runs.len(), runs.iter().filter(|(_, r)| r.error.is_some()).count());
+}
 
-    rep.md(format!(
+/// The setup paragraph: plate, release, references, stabilisation and noise ratio.
+fn intro(refs: (f64, f64)) -> String {
+    format!(
         "Cantilever plate, plane strain, L = {L} m beyond the clamp, H = {H} m (L/H = 10), \
          clamped over one thickness, paper-steel-elastic, released stress-free in the first \
          thin-plate mode with tip velocity {V_TIP} m/s (scene `cases/cantilever-2d.toml`; \
@@ -552,13 +569,15 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) -> Che
         fmt_num(refs.0 * 1e3),
         fmt_num(refs.1 * 1e3),
         100.0 * (refs.1 - refs.0) / refs.0
-    ));
-    rep.md("## Criteria\n");
-    rep.md(criteria_table(&crit));
+    )
+}
+
+/// The period error per model and level against both references, with the observed order.
+fn period_section(rep: &mut CheckReport, models: &[ModelResult]) {
     rep.md("\n## Period per model and level\n");
     let opt = |x: Option<f64>| x.map_or_else(|| "n/a".into(), |v| format!("{:+.2}", 100.0 * v));
     let mut rows_md = Vec::new();
-    for m in &models {
+    for m in models {
         for (k, n) in m.ns.iter().enumerate() {
             rows_md.push(vec![
                 m.name.clone(),
@@ -583,6 +602,10 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) -> Che
         ],
         &rows_md,
     ));
+}
+
+/// The runs: `runs.csv` and the report's runs table.
+fn runs_section(rep: &mut CheckReport, runs: &[(Job, Row)], refs: (f64, f64)) {
     rep.md("\n## Runs\n");
     let header = [
         "model",
@@ -648,8 +671,10 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) -> Che
         &md_rows,
     ));
     rep.table(table);
+}
 
-    // Plots: period error against n and against wall time (log-log), the tip histories.
+/// The period error against resolution and against wall time (log-log).
+fn err_plots(rep: &mut CheckReport, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) {
     let err_series = |x: fn(&Job, &Row) -> f64| -> Vec<Series> {
         plan.models
             .iter()
@@ -693,6 +718,10 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) -> Che
             ),
         );
     }
+}
+
+/// The tip histories of every model's finest level beside thin-plate theory's.
+fn tip_plot(rep: &mut CheckReport, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) {
     let omega = 2.0 * std::f64::consts::PI / refs.0;
     let t_max = runs
         .iter()
@@ -731,7 +760,6 @@ fn report(tier: Tier, plan: &Plan, runs: &[(Job, Row)], refs: (f64, f64)) -> Che
             &s,
         ),
     );
-    rep
 }
 
 #[cfg(test)]
