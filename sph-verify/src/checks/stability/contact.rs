@@ -159,6 +159,9 @@ fn run_one(plan: &Plan, mode: ContactMode, c: Correction, s: SmoothingModel) -> 
     out
 }
 
+/// A contact run: contact mode, correction, smoothing.
+type Job = (ContactMode, Correction, SmoothingModel);
+
 /// Run the stiff-soft contact part; returns its Markdown section.
 pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> String {
     let plan = plan(tier);
@@ -169,6 +172,30 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         }
     }
     let outs = common::run_parallel(&jobs, |_| 1.0, |&(m, c, s)| run_one(&plan, m, c, s));
+    let mut md = intro(&plan);
+    let rows = runs_table(rep, &jobs, &outs);
+    findings.push(finding(&jobs, &outs));
+    md.push_str(&md_table(
+        &[
+            "mode",
+            "correction",
+            "smoothing",
+            "survived",
+            "dt (s)",
+            "steps",
+            "energy budget err",
+            "physical energy err",
+            "min cross distance (dx)",
+            "pairs < 0.5 dx",
+            "outcome",
+        ],
+        &rows,
+    ));
+    md
+}
+
+/// The section's setup paragraph.
+fn intro(plan: &Plan) -> String {
     let mut md = String::new();
     let soft_c = soft(&material::paper_steel_elastic()).longitudinal_sound_speed(7870.0, 0.0);
     let _ = writeln!(
@@ -188,6 +215,11 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         DX * 1e3,
         plan.transits
     );
+    md
+}
+
+/// `contact_stiff_soft.csv` and the per-run metrics; returns the report's rows.
+fn runs_table(rep: &mut CheckReport, jobs: &[Job], outs: &[Outcome]) -> Vec<Vec<String>> {
     let mut t = Table::new(
         "contact_stiff_soft",
         &[
@@ -206,7 +238,7 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         ],
     );
     let mut rows = Vec::new();
-    for (&(mode, c, s), o) in jobs.iter().zip(&outs) {
+    for (&(mode, c, s), o) in jobs.iter().zip(outs) {
         let mk = match mode {
             ContactMode::Continuum => "continuum",
             ContactMode::Separable => "separable",
@@ -245,15 +277,21 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         ]);
     }
     rep.table(t);
+    rows
+}
+
+/// The finding: failed runs, the time step, the smallest cross-body distance, the separable
+/// mode's physical-energy drift.
+fn finding(jobs: &[Job], outs: &[Outcome]) -> String {
     let failed: Vec<String> = jobs
         .iter()
-        .zip(&outs)
+        .zip(outs)
         .filter(|(_, o)| !o.st.survived())
         .map(|(&(m, c, s), o)| format!("{m:?} {} / {}: {}", c.name(), smooth_key(s), o.st.outcome()))
         .collect();
     let sep_phys = jobs
         .iter()
-        .zip(&outs)
+        .zip(outs)
         .filter(|(j, o)| j.0 == ContactMode::Separable && o.st.survived())
         .map(|(_, o)| o.phys_err)
         .fold(0.0, f64::max);
@@ -262,7 +300,7 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         .filter(|o| o.st.survived())
         .map(|o| o.min_cross)
         .fold(f64::INFINITY, f64::min);
-    findings.push(format!(
+    format!(
         "**Stiff on soft (10^3)**: {} of {} runs failed{}; dt is set by the steel ({} s). \
          Smallest cross-body distance {} dx (no interpenetration). The energy budget is exact \
          in every run, but in separable mode the physical energy (kinetic + internal + penalty) \
@@ -280,22 +318,5 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         fmt_num(outs.first().map_or(0.0, |o| o.st.dt_first)),
         fmt_num(min_cross),
         fmt_num(sep_phys)
-    ));
-    md.push_str(&md_table(
-        &[
-            "mode",
-            "correction",
-            "smoothing",
-            "survived",
-            "dt (s)",
-            "steps",
-            "energy budget err",
-            "physical energy err",
-            "min cross distance (dx)",
-            "pairs < 0.5 dx",
-            "outcome",
-        ],
-        &rows,
-    ));
-    md
+    )
 }

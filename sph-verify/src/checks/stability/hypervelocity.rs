@@ -108,6 +108,11 @@ fn run_one(n: usize, geo: Geometry, v: u32, c: Correction, s: SmoothingModel) ->
     (np, common::drive(&mut solver, t_end, 200_000, |_| None, |_| {}))
 }
 
+/// One impact run: geometry, speed, correction, smoothing.
+type Job = (Geometry, u32, Correction, SmoothingModel);
+/// A run's particle count and statistics.
+type Out = (usize, RunStats);
+
 /// Run the impact-speed part; returns its Markdown section.
 pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> String {
     let n = n_of(tier);
@@ -124,6 +129,34 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         |j| f64::from(j.1) + C_L,
         |&(g, v, c, s)| run_one(n, g, v, c, s),
     );
+    let mut md = intro(n);
+    let (t, rows, failed) = runs_table(rep, &jobs, &outs);
+    rep.metric("impact_runs_failed", failed as f64);
+    findings.push(finding(&jobs, &outs, failed));
+    rep.metric("impact_runs", jobs.len() as f64);
+    rep.table(t);
+    md.push_str(&md_table(
+        &[
+            "geometry",
+            "speed (m/s)",
+            "correction",
+            "smoothing",
+            "survived",
+            "steps",
+            "energy err",
+            "max rho/rho0",
+            "max aspect",
+            "outcome",
+        ],
+        &rows,
+    ));
+    md.push_str(&survival_map(&jobs, &outs));
+    figures(rep, &mut md, &jobs, &outs);
+    md
+}
+
+/// The section's setup paragraph.
+fn intro(n: usize) -> String {
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -139,6 +172,11 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         r = n / 4,
         w = 2 * n
     );
+    md
+}
+
+/// `impact_speeds.csv`, the report's rows and the number of failed runs; the per-run metrics.
+fn runs_table(rep: &mut CheckReport, jobs: &[Job], outs: &[Out]) -> (Table, Vec<Vec<String>>, usize) {
     let mut t = Table::new(
         "impact_speeds",
         &[
@@ -159,7 +197,7 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
     );
     let mut rows = Vec::new();
     let mut failed = 0usize;
-    for (&(g, v, c, s), (np, st)) in jobs.iter().zip(&outs) {
+    for (&(g, v, c, s), (np, st)) in jobs.iter().zip(outs) {
         let key = g.key(v);
         let var = format!("{}_{}", corr_key(c), smooth_key(s));
         rep.metric(format!("{key}_survived_{var}"), common::flag(st.survived()));
@@ -200,10 +238,14 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
             st.outcome(),
         ]);
     }
-    rep.metric("impact_runs_failed", failed as f64);
+    (t, rows, failed)
+}
+
+/// The finding: the failed runs, the largest aspect ratio and energy error of a surviving run.
+fn finding(jobs: &[Job], outs: &[Out], failed: usize) -> String {
     let list: Vec<String> = jobs
         .iter()
-        .zip(&outs)
+        .zip(outs)
         .filter(|(_, o)| !o.1.survived())
         .map(|(&(g, v, c, s), o)| {
             format!(
@@ -217,7 +259,7 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         .collect();
     let worst_aspect = jobs
         .iter()
-        .zip(&outs)
+        .zip(outs)
         .filter(|(_, o)| o.1.survived())
         .max_by(|a, b| a.1 .1.aspect_max.total_cmp(&b.1 .1.aspect_max))
         .map(|(&(g, v, c, s), o)| {
@@ -231,7 +273,7 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
             )
         })
         .unwrap_or_default();
-    findings.push(format!(
+    format!(
         "**Impacts 200 m/s - 6 km/s**: {failed} of {} runs did not survive{}. Largest kernel \
          aspect ratio of a surviving run, with its largest rho/rho0: {worst_aspect}. Largest \
          energy-budget error of a surviving run: {}.",
@@ -247,25 +289,12 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
                 .map(|o| o.1.energy_err)
                 .fold(0.0, f64::max)
         )
-    ));
-    rep.metric("impact_runs", jobs.len() as f64);
-    rep.table(t);
-    md.push_str(&md_table(
-        &[
-            "geometry",
-            "speed (m/s)",
-            "correction",
-            "smoothing",
-            "survived",
-            "steps",
-            "energy err",
-            "max rho/rho0",
-            "max aspect",
-            "outcome",
-        ],
-        &rows,
-    ));
-    // Survival map: speeds x variants.
+    )
+}
+
+/// The survival map: speeds against variants, per geometry.
+fn survival_map(jobs: &[Job], outs: &[Out]) -> String {
+    let mut md = String::new();
     let _ = writeln!(md, "\nSurvival map (yes = reached 3 H / c_L):\n");
     let mut header = vec!["geometry".to_owned(), "variant".to_owned()];
     header.extend(SPEEDS.iter().map(|v| format!("{v} m/s")));
@@ -286,8 +315,12 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
     }
     let hdr: Vec<&str> = header.iter().map(String::as_str).collect();
     md.push_str(&md_table(&hdr, &map_rows));
-    // Figures: largest aspect ratio and density ratio against speed; a failed run has no point
-    // (the plot counts the skipped points in its caption).
+    md
+}
+
+/// Largest aspect ratio and density ratio against speed, per geometry; a failed run has no
+/// point (the plot counts the skipped points in its caption).
+fn figures(rep: &mut CheckReport, md: &mut String, jobs: &[Job], outs: &[Out]) {
     for g in [Geometry::Blocks, Geometry::Disk] {
         let mut aspect = Vec::new();
         let mut rho = Vec::new();
@@ -327,5 +360,4 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
             let _ = writeln!(md, "![{rn}]({rn}.svg)\n");
         }
     }
-    md
 }

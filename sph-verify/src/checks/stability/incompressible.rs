@@ -218,6 +218,11 @@ fn wave_run(ppw: usize, nu: f64, c: Correction, shear: bool) -> Wave {
     out
 }
 
+/// A free-block stability run: Poisson's ratio, correction, smoothing.
+type BlockJob = (f64, Correction, SmoothingModel);
+/// A standing-wave run: Poisson's ratio, correction, shear (else longitudinal) mode.
+type WaveJob = (f64, Correction, bool);
+
 /// Run the near-incompressible part; returns its Markdown section.
 pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> String {
     let plan = plan(tier);
@@ -243,6 +248,50 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         E * 1e-9,
         n = plan.block
     );
+    md.push_str(&block_section(rep, &jobs, &stats));
+
+    // Wave speeds.
+    let mut wjobs = Vec::new();
+    for nu in NUS {
+        for c in Correction::ALL {
+            for shear in [false, true] {
+                wjobs.push((nu, c, shear));
+            }
+        }
+    }
+    let waves = common::run_parallel(
+        &wjobs,
+        |j| if j.2 { speeds(j.0).0 / speeds(j.0).1 } else { 1.0 },
+        |&(nu, c, shear)| wave_run(plan.ppw, nu, c, shear),
+    );
+    let _ = writeln!(
+        md,
+        "\nWave speeds: standing modes in a doubly periodic strip, {} particles per \
+         wavelength, {ACROSS} across, tensor smoothing, cfl {CFL} (the solver's CFL step, set \
+         by c_L); omega from the first two zero crossings of the mode amplitude.\n",
+        plan.ppw
+    );
+    let rows = wave_table(rep, &wjobs, &waves);
+    findings.push(finding(&plan, (&jobs, &stats), (&wjobs, &waves)));
+    md.push_str(&md_table(
+        &[
+            "nu",
+            "correction",
+            "mode",
+            "exact (m/s)",
+            "measured (m/s)",
+            "rel. error",
+            "dt (s)",
+            "steps",
+        ],
+        &rows,
+    ));
+    md
+}
+
+/// The block runs: `incompressible_stability.csv`, per-run metrics and the report's table.
+fn block_section(rep: &mut CheckReport, jobs: &[BlockJob], stats: &[RunStats]) -> String {
+    let mut md = String::new();
     let mut t = Table::new(
         "incompressible_stability",
         &[
@@ -260,7 +309,7 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         ],
     );
     let mut rows = Vec::new();
-    for (&(nu, c, s), st) in jobs.iter().zip(&stats) {
+    for (&(nu, c, s), st) in jobs.iter().zip(stats) {
         let (cl, cs) = speeds(nu);
         let kg = (E / (3.0 * (1.0 - 2.0 * nu))) / (E / (2.0 * (1.0 + nu)));
         rep.metric(
@@ -308,27 +357,11 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         &rows,
     ));
 
-    // Wave speeds.
-    let mut wjobs = Vec::new();
-    for nu in NUS {
-        for c in Correction::ALL {
-            for shear in [false, true] {
-                wjobs.push((nu, c, shear));
-            }
-        }
-    }
-    let waves = common::run_parallel(
-        &wjobs,
-        |j| if j.2 { speeds(j.0).0 / speeds(j.0).1 } else { 1.0 },
-        |&(nu, c, shear)| wave_run(plan.ppw, nu, c, shear),
-    );
-    let _ = writeln!(
-        md,
-        "\nWave speeds: standing modes in a doubly periodic strip, {} particles per \
-         wavelength, {ACROSS} across, tensor smoothing, cfl {CFL} (the solver's CFL step, set \
-         by c_L); omega from the first two zero crossings of the mode amplitude.\n",
-        plan.ppw
-    );
+    md
+}
+
+/// The wave runs: `incompressible_waves.csv` and per-run metrics; returns the report's rows.
+fn wave_table(rep: &mut CheckReport, wjobs: &[WaveJob], waves: &[Wave]) -> Vec<Vec<String>> {
     let mut t = Table::new(
         "incompressible_waves",
         &[
@@ -343,7 +376,7 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         ],
     );
     let mut rows = Vec::new();
-    for (&(nu, c, shear), w) in wjobs.iter().zip(&waves) {
+    for (&(nu, c, shear), w) in wjobs.iter().zip(waves) {
         let mode = if shear { "shear c_S" } else { "longitudinal c_L" };
         let key = if shear { "cS" } else { "cL" };
         if let Ok(e) = w.rel_err() {
@@ -373,16 +406,25 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         ]);
     }
     rep.table(t);
+    rows
+}
+
+/// The finding: unstable block runs, the time step's fall with c_L, the fpm wave-speed errors.
+fn finding(
+    plan: &Plan,
+    (jobs, stats): (&[BlockJob], &[RunStats]),
+    (wjobs, waves): (&[WaveJob], &[Wave]),
+) -> String {
     let unstable: Vec<String> = jobs
         .iter()
-        .zip(&stats)
+        .zip(stats)
         .filter(|(_, st)| !st.survived())
         .map(|(&(nu, c, s), st)| format!("nu {nu} {} / {}: {}", c.name(), smooth_key(s), st.outcome()))
         .collect();
     let err_of = |nu: f64, shear: bool| -> String {
         wjobs
             .iter()
-            .zip(&waves)
+            .zip(waves)
             .find(|(j, _)| j.0 == nu && j.1 == Correction::Fpm && j.2 == shear)
             .map_or_else(
                 || "missing".into(),
@@ -391,11 +433,11 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
     };
     let dt_of = |nu: f64| {
         jobs.iter()
-            .zip(&stats)
+            .zip(stats)
             .find(|(j, _)| j.0 == nu)
             .map_or(0.0, |(_, st)| st.dt_first)
     };
-    findings.push(format!(
+    format!(
         "**Near-incompressible**: {} of {} block runs unstable{}. The time step falls with c_L \
          (nu 0.45: {} s, 0.499: {} s, where c_L = {} c_S), so a shear transit costs {} x \
          more steps at nu = 0.499 than at 0.45. Wave speeds (fpm, {} ppw): c_L error {} / {} / {} and c_S error {} / {} / \
@@ -419,19 +461,5 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         err_of(NUS[0], true),
         err_of(NUS[1], true),
         err_of(NUS[2], true),
-    ));
-    md.push_str(&md_table(
-        &[
-            "nu",
-            "correction",
-            "mode",
-            "exact (m/s)",
-            "measured (m/s)",
-            "rel. error",
-            "dt (s)",
-            "steps",
-        ],
-        &rows,
-    ));
-    md
+    )
 }

@@ -136,6 +136,9 @@ fn run_one(plan: &Plan, c: Correction, s: SmoothingModel) -> (RunStats, Vec<(f64
     (st, history)
 }
 
+/// A shear run: correction and smoothing.
+type Job = (Correction, SmoothingModel);
+
 /// Run the shear part; returns its Markdown section.
 pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> String {
     let plan = plan(tier);
@@ -148,6 +151,30 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
     ];
     let runs = common::run_parallel(&jobs, |_| 1.0, |&(c, s)| run_one(&plan, c, s));
     let outs: Vec<RunStats> = runs.iter().map(|r| r.0.clone()).collect();
+    let mut md = intro(&plan);
+    let rows = runs_table(rep, &plan, &jobs, &outs);
+    aspect_plot(rep, &mut md, &plan, &jobs, &runs);
+    findings.push(finding(&plan, &jobs, &outs));
+    md.push_str(&md_table(
+        &[
+            "correction",
+            "smoothing",
+            "survived",
+            "steps",
+            "gamma reached",
+            "max aspect",
+            "limiter count",
+            "dt_min / dt_first",
+            "energy err",
+            "outcome",
+        ],
+        &rows,
+    ));
+    md
+}
+
+/// The section's setup paragraph.
+fn intro(plan: &Plan) -> String {
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -161,6 +188,11 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         DX * 1e3,
         plan.gamma
     );
+    md
+}
+
+/// `shear.csv` and the per-run metrics; returns the report's rows.
+fn runs_table(rep: &mut CheckReport, plan: &Plan, jobs: &[Job], outs: &[RunStats]) -> Vec<Vec<String>> {
     let mut t = Table::new(
         "shear",
         &[
@@ -180,7 +212,7 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
     );
     let gamma_dot = 2.0 * V / (plan.ny as f64 * DX);
     let mut rows = Vec::new();
-    for (&(c, s), st) in jobs.iter().zip(&outs) {
+    for (&(c, s), st) in jobs.iter().zip(outs) {
         let vn = variant_name(s);
         let suffix = if c == Correction::Fpm {
             String::new()
@@ -229,32 +261,20 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         ]);
     }
     rep.table(t);
-    let text: Vec<String> = jobs
-        .iter()
-        .zip(&outs)
-        .filter(|(j, _)| j.1 != SmoothingModel::ConstantScalar)
-        .map(|(&(c, s), st)| {
-            format!(
-                "{} / {}: aspect {}, {}{}",
-                c.name(),
-                variant_name(s),
-                fmt_num(st.aspect_max),
-                if st.survived() { "survived" } else { "stopped" },
-                if st.survived() {
-                    format!(
-                        ", dt_min / dt_first {}",
-                        fmt_num(st.dt_min / st.dt_first.max(f64::MIN_POSITIVE))
-                    )
-                } else {
-                    format!(" ({})", st.outcome())
-                }
-            )
-        })
-        .collect();
-    let homogeneous = homogeneous_shear_aspect(plan.gamma);
+    rows
+}
+
+/// The largest aspect ratio against the shear, beside homogeneous simple shear's.
+fn aspect_plot(
+    rep: &mut CheckReport,
+    md: &mut String,
+    plan: &Plan,
+    jobs: &[Job],
+    runs: &[(RunStats, Vec<(f64, f64)>)],
+) {
     let series: Vec<Series> = jobs
         .iter()
-        .zip(&runs)
+        .zip(runs)
         .filter(|(j, _)| j.1 != SmoothingModel::ConstantScalar)
         .map(|(&(c, s), r)| Series::new(format!("{} / {}", c.name(), variant_name(s)), r.1.clone()))
         .chain(std::iter::once(Series::reference(
@@ -276,26 +296,37 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         rep.plot("shear_aspect", svg);
         let _ = writeln!(md, "\n![shear_aspect](shear_aspect.svg)\n");
     }
-    findings.push(format!(
+}
+
+/// The finding: per tensor variant its largest aspect ratio and whether it survived.
+fn finding(plan: &Plan, jobs: &[Job], outs: &[RunStats]) -> String {
+    let text: Vec<String> = jobs
+        .iter()
+        .zip(outs)
+        .filter(|(j, _)| j.1 != SmoothingModel::ConstantScalar)
+        .map(|(&(c, s), st)| {
+            format!(
+                "{} / {}: aspect {}, {}{}",
+                c.name(),
+                variant_name(s),
+                fmt_num(st.aspect_max),
+                if st.survived() { "survived" } else { "stopped" },
+                if st.survived() {
+                    format!(
+                        ", dt_min / dt_first {}",
+                        fmt_num(st.dt_min / st.dt_first.max(f64::MIN_POSITIVE))
+                    )
+                } else {
+                    format!(" ({})", st.outcome())
+                }
+            )
+        })
+        .collect();
+    let homogeneous = homogeneous_shear_aspect(plan.gamma);
+    format!(
         "**Sustained shear to gamma = {}** (homogeneous simple shear would give aspect {}): {}.",
         plan.gamma,
         fmt_num(homogeneous),
         text.join("; ")
-    ));
-    md.push_str(&md_table(
-        &[
-            "correction",
-            "smoothing",
-            "survived",
-            "steps",
-            "gamma reached",
-            "max aspect",
-            "limiter count",
-            "dt_min / dt_first",
-            "energy err",
-            "outcome",
-        ],
-        &rows,
-    ));
-    md
+    )
 }
