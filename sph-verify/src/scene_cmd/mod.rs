@@ -465,6 +465,9 @@ fn plan_dim<const D: usize>(scene: &Scene) -> Result<String, String> {
     Ok(s)
 }
 
+/// Run one scene in dimension `D` (on this rank's part when `comm` has several ranks):
+/// stage the folders, build the solver, restore a checkpoint, step through the output
+/// schedule writing the series and frames, then write metrics.json and publish the folders.
 fn run_dim<const D: usize>(
     comm: &dyn Comm,
     scene: &Scene,
@@ -492,153 +495,50 @@ fn run_dim<const D: usize>(
         }
         hit
     };
-    // Every folder is checked (and its staging folder made) before any compute.
-    let results = Staging::create(out_dir, &scene.name, "--out")?;
-    let frames = if !scene.output.vtk {
-        None
-    } else if results.same_parent(&scene.output.directory) {
-        Some(None)
-    } else {
-        match Staging::create(&scene.output.directory, &scene.name, "[output] directory") {
-            Ok(s) => Some(Some(s)),
-            Err(e) => {
-                results.discard();
-                return Err(format!("{}: {e}", scene.source));
-            }
-        }
-    };
-    let frame_dir: Option<PathBuf> = frames
-        .as_ref()
-        .map(|f| f.as_ref().map_or_else(|| results.dir.clone(), |s| s.dir.clone()));
-    let discard = |results: Staging, frames: Option<Option<Staging>>| {
-        results.discard();
-        if let Some(Some(f)) = frames {
-            f.discard();
-        }
-    };
-    let mut series = match TimeSeries::create(&results.dir.join("timeseries.csv")) {
+    let out = Outputs::create(scene, out_dir)?;
+    let main = match TimeSeries::create(&out.results.dir.join("timeseries.csv")) {
         Ok(s) => s,
         Err(e) => {
             let e = format!(
                 "cannot write {}: {e}",
-                results.dir.join("timeseries.csv").display()
+                out.results.dir.join("timeseries.csv").display()
             );
-            discard(results, frames);
-            return Err(e);
+            return Err(out.discard(e));
         }
     };
-    let (mut solver, bodies, axes, body_names, probes) = match build_solver::<D>(scene, solver_config(scene))
-    {
-        Ok((s, init)) => {
-            let axes = BodyAxes::of(&init.particles, init.body_names.len(), scene.geometry);
-            let probes: Vec<ProbeParticle> = scene
-                .probes
-                .iter()
-                .filter_map(|p| nearest_particle(&init.particles, &p.name, &p.point))
-                .collect();
-            let names = init.body_names.clone();
-            let bodies: Vec<serde_json::Value> = scene
-                .body_volumes(&init)
-                .iter()
-                .map(|b| {
-                    serde_json::json!({
-                        "name": b.name,
-                        "nominal_volume": b.nominal,
-                        "filled_volume": b.filled,
-                        "filled_rel_diff": b.rel_diff(),
-                        "mass": b.mass,
-                    })
-                })
-                .collect();
-            (s, bodies, axes, names, probes)
-        }
-        Err(e) => {
-            discard(results, frames);
-            return Err(e.to_string());
-        }
+    let (mut solver, meta) = match build::<D>(scene) {
+        Ok(b) => b,
+        Err(e) => return Err(out.discard(e)),
     };
-    // Measurements (sph_core::measure): bodies.csv always, probes.csv when probes are given.
-    let open = |name: &str, header: &str| {
-        TimeSeries::with_header(&results.dir.join(name), header)
-            .map_err(|e| format!("cannot write {}: {e}", results.dir.join(name).display()))
-    };
-    let mut body_series = match open("bodies.csv", BODIES_CSV_HEADER) {
-        Ok(s) => s,
-        Err(e) => {
-            discard(results, frames);
-            return Err(e);
-        }
-    };
-    let mut probe_series = if probes.is_empty() {
-        None
-    } else {
-        match open("probes.csv", &probes_csv_header(D)) {
-            Ok(s) => Some(s),
-            Err(e) => {
-                discard(results, frames);
-                return Err(e);
-            }
-        }
-    };
-    let mut profile_series = if scene.profiles.is_empty() {
-        None
-    } else {
-        match open("profiles.csv", &profiles_csv_header(D)) {
-            Ok(s) => Some(s),
-            Err(e) => {
-                discard(results, frames);
-                return Err(e);
-            }
-        }
+    let mut series = match open_measures(&out.results.dir, scene, D, meta.probes.is_empty()) {
+        Ok((bodies, probes, profiles)) => SeriesSet {
+            main,
+            bodies,
+            probes,
+            profiles,
+        },
+        Err(e) => return Err(out.discard(e)),
     };
     let dx = scene.discretisation.dx;
     let h0 = scene.h();
     // The reference of `displacement` is the state at t = 0, also in a restarted run.
-    let mut initial: Option<InitialPositions> =
-        frame_dir.as_ref().map(|_| InitialPositions::of(&solver.state));
+    let mut initial: Option<InitialPositions> = out
+        .frame_dir
+        .as_ref()
+        .map(|_| InitialPositions::of(&solver.state));
     // Restart: the checkpoint's state, driver data and the series so far.
     let mut driver: DriverData = (0, 0.0, 0.0, 0.0, 0.0);
     let mut restarted = None;
     if let Some(ck) = restart.from {
-        let loaded = Checkpoint::<D>::read(ck, Some(restart.hash))
-            .and_then(|c| solver.restore(&c).map(|()| c))
-            .map_err(|e| format!("{}: {e}", ck.display()))
-            .and_then(|c| {
-                driver = decode_driver(&c.driver)
-                    .map_err(|e| format!("{}: not a checkpoint of `sph-verify scene` ({e})", ck.display()))?;
-                let beside = fs::read_to_string(ck.with_file_name("timeseries.csv")).unwrap_or_default();
-                series.carry(&beside, c.time(), "timeseries.csv")?;
-                // The measurement series so far, from beside the checkpoint too.
-                for (name, out) in [
-                    ("bodies.csv", Some(&mut body_series)),
-                    ("probes.csv", probe_series.as_mut()),
-                    ("profiles.csv", profile_series.as_mut()),
-                ] {
-                    let Some(out) = out else { continue };
-                    let text = fs::read_to_string(ck.with_file_name(name)).unwrap_or_default();
-                    out.carry(&text, c.time(), name)?;
-                }
-                Ok(())
-            });
-        if let Err(e) = loaded {
-            discard(results, frames);
-            return Err(e);
+        match restore(ck, restart.hash, &mut solver, &mut series) {
+            Ok(d) => driver = d,
+            Err(e) => return Err(out.discard(e)),
         }
         restarted = Some(ck.display().to_string());
     }
 
-    let mut schedule = scene.output_schedule();
     let end = scene.time.end;
-    if schedule.last().is_none_or(|&t| t < end * (1.0 - 1e-12)) {
-        schedule.push(end);
-    }
-    // Outputs the checkpointed run already wrote are not repeated; frames keep their numbers.
-    let skipped = if restarted.is_some() {
-        schedule.iter().take_while(|&&t| solver.reached(t)).count()
-    } else {
-        0
-    };
-    schedule.drain(..skipped);
+    let (schedule, skipped) = remaining_schedule(scene, &solver, restarted.is_some());
     let driver = RefCell::new(driver);
     let ck_every = scene.output.checkpoint_every;
     let mut next_ck = ck_every.map(|e| ((solver.state.t / e).floor() + 1.0) * e);
@@ -646,7 +546,7 @@ fn run_dim<const D: usize>(
         let mut c = s.checkpoint().map_err(|e| e.to_string())?;
         c.scene_hash = restart.hash;
         c.driver = encode_driver(&driver.borrow());
-        c.write(&results.dir.join("checkpoint.bin"))
+        c.write(&out.results.dir.join("checkpoint.bin"))
             .map_err(|e| e.to_string())
     };
     let mut bar = crate::progress::RunProgress::new(&scene.name, end, progress);
@@ -667,31 +567,15 @@ fn run_dim<const D: usize>(
         io_failed.set(true);
         io_error.borrow_mut().get_or_insert(e);
     };
-    // A scene with strength and no stabilisation is watched for particle-scale noise (the
-    // corrected gradient's zero-energy modes, METHOD.md §10.3): warned once, kept in metrics.
-    let watch_noise = scene.hourglass.is_none()
-        && scene
-            .materials
-            .iter()
-            .any(|m| m.material.strength.shear_modulus() > 0.0);
-    let noise_max: Cell<Option<f64>> = Cell::new(None);
-    let noise_warned: Cell<Option<f64>> = Cell::new(None);
+    let noise = NoiseWatch::of(scene);
+    let rows = MeasureRows {
+        scene,
+        meta: &meta,
+        dx,
+        h0,
+    };
     let on_output = |s: &Solver<D>, k, d: &Diagnostics| {
-        if watch_noise && s.state.step > 0 {
-            if let Some(r) = velocity_noise_ratio(s) {
-                noise_max.set(Some(noise_max.get().map_or(r, |m: f64| m.max(r))));
-                if r > NOISE_WARN_RATIO && noise_warned.get().is_none() {
-                    noise_warned.set(Some(s.state.t));
-                    eprintln!(
-                        "warning: {}: particle-scale velocity noise at step {}, t = {:.6e} s: \
-                             ratio {r:.2} of the motion (warning above {NOISE_WARN_RATIO}); the \
-                             scene has strength and no stabilisation: consider \
-                             [stabilisation] hourglass (METHOD.md §10.3)",
-                        scene.name, s.state.step, s.state.t
-                    );
-                }
-            }
-        }
+        noise.observe(s, &scene.name);
         let d0 = d0.get_or_insert_with(|| d.clone());
         {
             let mut dr = driver.borrow_mut();
@@ -708,47 +592,11 @@ fn run_dim<const D: usize>(
             return;
         }
         let k = k + skipped;
-        if let Err(e) = series.row(d, d0) {
-            fail(format!("cannot write timeseries.csv: {e}"));
-        }
-        for m in body_measures(s, &axes, dx) {
-            let name = body_names.get(m.body as usize).map_or("?", String::as_str);
-            if let Err(e) = body_series.raw_row(&bodies_csv_row(s.state.t, name, &m)) {
-                fail(format!("cannot write bodies.csv: {e}"));
-            }
-        }
-        if let Some(ps) = probe_series.as_mut() {
-            for row in probes_csv_rows(s, &probes) {
-                if let Err(e) = ps.raw_row(&row) {
-                    fail(format!("cannot write probes.csv: {e}"));
-                }
-            }
-        }
-        if let Some(ps) = profile_series.as_mut() {
-            for pr in &scene.profiles {
-                for row in profile_rows(s, &pr.name, &pr.from, &pr.to, pr.points, h0) {
-                    if let Err(e) = ps.raw_row(&row) {
-                        fail(format!("cannot write profiles.csv: {e}"));
-                    }
-                }
-            }
-        }
-        if let Some(dir) = &frame_dir {
-            let name = format!("frame_{k:05}.vtu");
-            // The first output is the state at t = 0: the reference of `displacement`.
-            let initial = initial.get_or_insert_with(|| InitialPositions::of(&s.state));
-            let opts = FrameOptions {
-                format: scene.output.vtk_format,
-                every_particle: scene.output.vtk_every_particle,
-                initial: Some(initial),
-            };
-            if let Err(e) = write_vtu_file(&dir.join(&name), s, &opts) {
-                fail(format!("cannot write {}: {e}", dir.join(&name).display()));
-            }
-            pvd.push((s.state.t, name));
-            if let Err(e) = sph_core::output::write_pvd(&dir.join("series.pvd"), &pvd) {
-                fail(format!("cannot write {}: {e}", dir.join("series.pvd").display()));
-            }
+        series.write(s, d, d0, &rows).into_iter().for_each(fail);
+        if let Some(dir) = &out.frame_dir {
+            write_frame(dir, k, s, scene, (&mut initial, &mut pvd))
+                .into_iter()
+                .for_each(fail);
         }
     };
     let on_step = |s: &Solver<D>| {
@@ -777,18 +625,12 @@ fn run_dim<const D: usize>(
                 });
             match r {
                 Ok(r) => r,
-                Err(e) => {
-                    discard(results, frames);
-                    return Err(format!("{}: {e}", scene.name));
-                }
+                Err(e) => return Err(out.discard(format!("{}: {e}", scene.name))),
             }
         }
     };
     bar.finish();
     drop(series);
-    drop(body_series);
-    drop(probe_series);
-    drop(profile_series);
     // Stopped between two steps (interrupt or --max-wall): the last step is complete, so the
     // run can be continued from it with --restart.
     let stopped_between = matches!(stopped, Some(Stopped::Interrupted)) && io_error.borrow().is_none();
@@ -797,64 +639,439 @@ fn run_dim<const D: usize>(
             fail(e);
         }
     }
-    let io_error = io_error.into_inner();
-    let stopped_by_wall =
-        stopped_between && io_error.is_none() && wall_hit.get() && !interrupt.load(Ordering::Relaxed);
-    let interrupted = stopped_between && io_error.is_none() && !stopped_by_wall;
-    let err: Option<String> = match &stopped {
-        Some(Stopped::Failed(e)) => Some(e.to_string()),
-        Some(Stopped::Interrupted) if stopped_by_wall => Some(format!(
-            "wall-clock limit --max-wall {} s reached at step {}, t = {:.6e} s (of end time {:.6e} s)",
-            max_wall.unwrap_or_default(),
-            solver.state.step,
-            solver.state.t,
-            end
-        )),
-        Some(Stopped::Interrupted) if interrupted => Some(format!(
-            "interrupted at step {}, t = {:.6e} s",
-            solver.state.step, solver.state.t
-        )),
-        _ => io_error.clone(),
-    };
+    let ending = Ending::of(
+        &stopped,
+        stopped_between,
+        io_error.into_inner(),
+        (wall_hit.get(), interrupt.load(Ordering::Relaxed), max_wall),
+        &solver,
+        end,
+    );
     let wall = start.elapsed().as_secs_f64();
     let d0 = d0.as_ref().unwrap_or(&diags[0]);
-    let last = diags.last().expect("t = 0 is always recorded");
     let emax = diags
         .iter()
         .map(|d| energy_rel_err(d, d0))
         .fold(driver.borrow().4, f64::max);
-    let completed = err.is_none();
-    let json = serde_json::json!({
+    let ranks = decomposed.as_ref().map(|d| {
+        d.layout()
+            .iter()
+            .map(|&(owned, held)| serde_json::json!({"owned": owned, "halo": held - owned}))
+            .collect::<Vec<_>>()
+    });
+    let summary = RunSummary {
+        wall,
+        emax,
+        last: diags.last().expect("t = 0 is always recorded"),
+        restarted,
+        ranks,
+    };
+    let json = metrics_value(scene, &solver, &ending, &noise, &meta, &out.results.dir, &summary);
+    finish(out, scene, &solver, &stopped, ending, json, (wall, emax))
+}
+
+/// The staged output folders of a run: the results, and the frames' folder when VTK is on.
+struct Outputs {
+    results: Staging,
+    /// `None`: no frames; `Some(None)`: frames in the results' folder; `Some(Some(_))`: in
+    /// their own staged folder.
+    frames: Option<Option<Staging>>,
+    /// Where the frames go, if VTK is on.
+    frame_dir: Option<PathBuf>,
+}
+
+impl Outputs {
+    /// Every folder checked and its staging folder made (before any compute).
+    fn create(scene: &Scene, out_dir: &Path) -> Result<Self, String> {
+        let results = Staging::create(out_dir, &scene.name, "--out")?;
+        let frames = if !scene.output.vtk {
+            None
+        } else if results.same_parent(&scene.output.directory) {
+            Some(None)
+        } else {
+            match Staging::create(&scene.output.directory, &scene.name, "[output] directory") {
+                Ok(s) => Some(Some(s)),
+                Err(e) => {
+                    results.discard();
+                    return Err(format!("{}: {e}", scene.source));
+                }
+            }
+        };
+        let frame_dir: Option<PathBuf> = frames
+            .as_ref()
+            .map(|f| f.as_ref().map_or_else(|| results.dir.clone(), |s| s.dir.clone()));
+        Ok(Self {
+            results,
+            frames,
+            frame_dir,
+        })
+    }
+
+    /// The staging folders removed (the run cannot start or go on); returns the error `e`.
+    fn discard(self, e: String) -> String {
+        self.results.discard();
+        if let Some(Some(f)) = self.frames {
+            f.discard();
+        }
+        e
+    }
+}
+
+/// What the run's outputs name besides the solver: the bodies' volumes (metrics.json), the
+/// bodies' axes and names, the probe particles.
+struct RunMeta {
+    bodies: Vec<serde_json::Value>,
+    axes: BodyAxes,
+    body_names: Vec<String>,
+    probes: Vec<ProbeParticle>,
+}
+
+/// The scene's solver and the run's [`RunMeta`].
+fn build<const D: usize>(scene: &Scene) -> Result<(Solver<D>, RunMeta), String> {
+    let (s, init) = build_solver::<D>(scene, solver_config(scene)).map_err(|e| e.to_string())?;
+    let axes = BodyAxes::of(&init.particles, init.body_names.len(), scene.geometry);
+    let probes: Vec<ProbeParticle> = scene
+        .probes
+        .iter()
+        .filter_map(|p| nearest_particle(&init.particles, &p.name, &p.point))
+        .collect();
+    let body_names = init.body_names.clone();
+    let bodies: Vec<serde_json::Value> = scene
+        .body_volumes(&init)
+        .iter()
+        .map(|b| {
+            serde_json::json!({
+                "name": b.name,
+                "nominal_volume": b.nominal,
+                "filled_volume": b.filled,
+                "filled_rel_diff": b.rel_diff(),
+                "mass": b.mass,
+            })
+        })
+        .collect();
+    Ok((
+        s,
+        RunMeta {
+            bodies,
+            axes,
+            body_names,
+            probes,
+        },
+    ))
+}
+
+/// The run's CSV series: `timeseries.csv`, `bodies.csv`, and `probes.csv` / `profiles.csv`
+/// when the scene has probes / profiles.
+struct SeriesSet {
+    main: TimeSeries,
+    bodies: TimeSeries,
+    probes: Option<TimeSeries>,
+    profiles: Option<TimeSeries>,
+}
+
+/// The measurement series (sph_core::measure) in `dir`: `bodies.csv` always, `probes.csv`
+/// unless `no_probes`, `profiles.csv` when the scene has profiles.
+#[allow(clippy::type_complexity)]
+fn open_measures(
+    dir: &Path,
+    scene: &Scene,
+    dim: usize,
+    no_probes: bool,
+) -> Result<(TimeSeries, Option<TimeSeries>, Option<TimeSeries>), String> {
+    let open = |name: &str, header: &str| {
+        TimeSeries::with_header(&dir.join(name), header)
+            .map_err(|e| format!("cannot write {}: {e}", dir.join(name).display()))
+    };
+    let bodies = open("bodies.csv", BODIES_CSV_HEADER)?;
+    let probes = if no_probes {
+        None
+    } else {
+        Some(open("probes.csv", &probes_csv_header(dim))?)
+    };
+    let profiles = if scene.profiles.is_empty() {
+        None
+    } else {
+        Some(open("profiles.csv", &profiles_csv_header(dim))?)
+    };
+    Ok((bodies, probes, profiles))
+}
+
+/// What the measurement rows need besides the solver: the scene (its profiles), the run's
+/// [`RunMeta`], dx and h0.
+struct MeasureRows<'a> {
+    scene: &'a Scene,
+    meta: &'a RunMeta,
+    dx: f64,
+    h0: f64,
+}
+
+impl SeriesSet {
+    /// One output's rows in every series; returns the write errors.
+    fn write<const D: usize>(
+        &mut self,
+        s: &Solver<D>,
+        d: &Diagnostics,
+        d0: &Diagnostics,
+        m: &MeasureRows,
+    ) -> Vec<String> {
+        let mut errors = Vec::new();
+        if let Err(e) = self.main.row(d, d0) {
+            errors.push(format!("cannot write timeseries.csv: {e}"));
+        }
+        for b in body_measures(s, &m.meta.axes, m.dx) {
+            let name = m.meta.body_names.get(b.body as usize).map_or("?", String::as_str);
+            if let Err(e) = self.bodies.raw_row(&bodies_csv_row(s.state.t, name, &b)) {
+                errors.push(format!("cannot write bodies.csv: {e}"));
+            }
+        }
+        if let Some(ps) = self.probes.as_mut() {
+            for row in probes_csv_rows(s, &m.meta.probes) {
+                if let Err(e) = ps.raw_row(&row) {
+                    errors.push(format!("cannot write probes.csv: {e}"));
+                }
+            }
+        }
+        if let Some(ps) = self.profiles.as_mut() {
+            for pr in &m.scene.profiles {
+                for row in profile_rows(s, &pr.name, &pr.from, &pr.to, pr.points, m.h0) {
+                    if let Err(e) = ps.raw_row(&row) {
+                        errors.push(format!("cannot write profiles.csv: {e}"));
+                    }
+                }
+            }
+        }
+        errors
+    }
+}
+
+/// The checkpoint's state restored into `solver`, and the series so far (from beside the
+/// checkpoint) carried into `series`; returns the checkpoint's driver data.
+fn restore<const D: usize>(
+    ck: &Path,
+    hash: u64,
+    solver: &mut Solver<D>,
+    series: &mut SeriesSet,
+) -> Result<DriverData, String> {
+    let c = Checkpoint::<D>::read(ck, Some(hash))
+        .and_then(|c| solver.restore(&c).map(|()| c))
+        .map_err(|e| format!("{}: {e}", ck.display()))?;
+    let driver = decode_driver(&c.driver)
+        .map_err(|e| format!("{}: not a checkpoint of `sph-verify scene` ({e})", ck.display()))?;
+    let beside = fs::read_to_string(ck.with_file_name("timeseries.csv")).unwrap_or_default();
+    series.main.carry(&beside, c.time(), "timeseries.csv")?;
+    // The measurement series so far, from beside the checkpoint too.
+    for (name, out) in [
+        ("bodies.csv", Some(&mut series.bodies)),
+        ("probes.csv", series.probes.as_mut()),
+        ("profiles.csv", series.profiles.as_mut()),
+    ] {
+        let Some(out) = out else { continue };
+        let text = fs::read_to_string(ck.with_file_name(name)).unwrap_or_default();
+        out.carry(&text, c.time(), name)?;
+    }
+    Ok(driver)
+}
+
+/// The output times still to come (the scene's schedule and its end time), without those a
+/// restarted run already wrote; and how many those were (frames keep their numbers).
+fn remaining_schedule<const D: usize>(
+    scene: &Scene,
+    solver: &Solver<D>,
+    restarted: bool,
+) -> (Vec<f64>, usize) {
+    let mut schedule = scene.output_schedule();
+    let end = scene.time.end;
+    if schedule.last().is_none_or(|&t| t < end * (1.0 - 1e-12)) {
+        schedule.push(end);
+    }
+    let skipped = if restarted {
+        schedule.iter().take_while(|&&t| solver.reached(t)).count()
+    } else {
+        0
+    };
+    schedule.drain(..skipped);
+    (schedule, skipped)
+}
+
+/// Frame `k` (`frame_NNNNN.vtu`) in `dir` and the updated `series.pvd`; returns the write
+/// errors. `initial` is the reference of `displacement`, `pvd` the frames so far.
+fn write_frame<const D: usize>(
+    dir: &Path,
+    k: usize,
+    s: &Solver<D>,
+    scene: &Scene,
+    (initial, pvd): (&mut Option<InitialPositions>, &mut Vec<(f64, String)>),
+) -> Vec<String> {
+    let mut errors = Vec::new();
+    let name = format!("frame_{k:05}.vtu");
+    // The first output is the state at t = 0: the reference of `displacement`.
+    let initial = initial.get_or_insert_with(|| InitialPositions::of(&s.state));
+    let opts = FrameOptions {
+        format: scene.output.vtk_format,
+        every_particle: scene.output.vtk_every_particle,
+        initial: Some(initial),
+    };
+    if let Err(e) = write_vtu_file(&dir.join(&name), s, &opts) {
+        errors.push(format!("cannot write {}: {e}", dir.join(&name).display()));
+    }
+    pvd.push((s.state.t, name));
+    if let Err(e) = sph_core::output::write_pvd(&dir.join("series.pvd"), pvd) {
+        errors.push(format!("cannot write {}: {e}", dir.join("series.pvd").display()));
+    }
+    errors
+}
+
+/// The particle-scale noise watch: a scene with strength and no stabilisation is watched
+/// (the corrected gradient's zero-energy modes, METHOD.md §10.3), warned once, kept in metrics.
+struct NoiseWatch {
+    on: bool,
+    max: Cell<Option<f64>>,
+    warned: Cell<Option<f64>>,
+}
+
+impl NoiseWatch {
+    /// The watch of `scene`: on if it has strength and no stabilisation.
+    fn of(scene: &Scene) -> Self {
+        let on = scene.hourglass.is_none()
+            && scene
+                .materials
+                .iter()
+                .any(|m| m.material.strength.shear_modulus() > 0.0);
+        Self {
+            on,
+            max: Cell::new(None),
+            warned: Cell::new(None),
+        }
+    }
+
+    /// The noise ratio of an output recorded, with a warning the first time it is too large.
+    fn observe<const D: usize>(&self, s: &Solver<D>, scene_name: &str) {
+        if !self.on || s.state.step == 0 {
+            return;
+        }
+        let Some(r) = velocity_noise_ratio(s) else {
+            return;
+        };
+        self.max.set(Some(self.max.get().map_or(r, |m: f64| m.max(r))));
+        if r > NOISE_WARN_RATIO && self.warned.get().is_none() {
+            self.warned.set(Some(s.state.t));
+            eprintln!(
+                "warning: {}: particle-scale velocity noise at step {}, t = {:.6e} s: \
+                     ratio {r:.2} of the motion (warning above {NOISE_WARN_RATIO}); the \
+                     scene has strength and no stabilisation: consider \
+                     [stabilisation] hourglass (METHOD.md §10.3)",
+                scene_name, s.state.step, s.state.t
+            );
+        }
+    }
+}
+
+/// How the run ended: the error (none if it completed), and whether an interrupt or the
+/// wall-clock limit stopped it between two steps.
+struct Ending {
+    err: Option<String>,
+    interrupted: bool,
+    by_wall: bool,
+}
+
+impl Ending {
+    /// The ending of a run that `stopped` so (`between`: between two steps with no output
+    /// error), with its first output error, `(wall limit hit, interrupt seen, --max-wall)`,
+    /// and the solver's last state.
+    fn of<const D: usize>(
+        stopped: &Option<Stopped>,
+        between: bool,
+        io_error: Option<String>,
+        (wall_hit, interrupt, max_wall): (bool, bool, Option<f64>),
+        solver: &Solver<D>,
+        end: f64,
+    ) -> Self {
+        let by_wall = between && io_error.is_none() && wall_hit && !interrupt;
+        let interrupted = between && io_error.is_none() && !by_wall;
+        let err: Option<String> = match stopped {
+            Some(Stopped::Failed(e)) => Some(e.to_string()),
+            Some(Stopped::Interrupted) if by_wall => Some(format!(
+                "wall-clock limit --max-wall {} s reached at step {}, t = {:.6e} s (of end time {:.6e} s)",
+                max_wall.unwrap_or_default(),
+                solver.state.step,
+                solver.state.t,
+                end
+            )),
+            Some(Stopped::Interrupted) if interrupted => Some(format!(
+                "interrupted at step {}, t = {:.6e} s",
+                solver.state.step, solver.state.t
+            )),
+            _ => io_error,
+        };
+        Self {
+            err,
+            interrupted,
+            by_wall,
+        }
+    }
+}
+
+/// The run's numbers for metrics.json beyond the solver: wall time, largest energy error,
+/// the last diagnostics, the checkpoint it continued from, the ranks' layout.
+struct RunSummary<'a> {
+    wall: f64,
+    emax: f64,
+    last: &'a Diagnostics,
+    restarted: Option<String>,
+    ranks: Option<Vec<serde_json::Value>>,
+}
+
+/// The run's metrics.json.
+fn metrics_value<const D: usize>(
+    scene: &Scene,
+    solver: &Solver<D>,
+    ending: &Ending,
+    noise: &NoiseWatch,
+    meta: &RunMeta,
+    results_dir: &Path,
+    sum: &RunSummary,
+) -> serde_json::Value {
+    let (emax, last) = (sum.emax, sum.last);
+    serde_json::json!({
         "scene": scene.name,
         "source": scene.source,
         "dimension": D,
         "particles": solver.len(),
         "steps": solver.state.step,
         "time": solver.state.t,
-        "wall_seconds": wall,
-        "completed": completed,
-        "interrupted": interrupted,
-        "wall_limit_reached": stopped_by_wall,
-        "error": err,
-        "velocity_noise_ratio_max": noise_max.get().filter(|r| r.is_finite()),
-        "velocity_noise_warning_time": noise_warned.get(),
+        "wall_seconds": sum.wall,
+        "completed": ending.err.is_none(),
+        "interrupted": ending.interrupted,
+        "wall_limit_reached": ending.by_wall,
+        "error": ending.err,
+        "velocity_noise_ratio_max": noise.max.get().filter(|r| r.is_finite()),
+        "velocity_noise_warning_time": noise.warned.get(),
         "energy_rel_err_max": if emax.is_finite() { serde_json::json!(emax) } else { serde_json::Value::Null },
         "plan": solver.plan_description(),
         "geometry": format!("{:?}", scene.geometry).to_lowercase(),
-        "bodies": bodies,
-        "measures": measures_summary(&fs::read_to_string(results.dir.join("bodies.csv")).unwrap_or_default()),
-        "probes": probes.iter().map(|p| serde_json::json!({"name": p.name, "id": p.id, "offset": p.offset})).collect::<Vec<_>>(),
-        "restarted_from": restarted,
-        "ranks": decomposed.as_ref().map(|d| {
-            d.layout()
-                .iter()
-                .map(|&(owned, held)| serde_json::json!({"owned": owned, "halo": held - owned}))
-                .collect::<Vec<_>>()
-        }),
+        "bodies": meta.bodies,
+        "measures": measures_summary(&fs::read_to_string(results_dir.join("bodies.csv")).unwrap_or_default()),
+        "probes": meta.probes.iter().map(|p| serde_json::json!({"name": p.name, "id": p.id, "offset": p.offset})).collect::<Vec<_>>(),
+        "restarted_from": sum.restarted,
+        "ranks": sum.ranks,
         "last_good_step": solver.last_good().map(|g| g.step),
         "last_good_time": solver.last_good().map(|g| g.t),
         "final": if last.total.is_finite() { serde_json::to_value(last).unwrap_or_default() } else { serde_json::Value::Null },
-    });
+    })
+}
+
+/// metrics.json (and a failed run's last good state) written, the folders published, and
+/// the run's message: its summary line, or the error saying where the results are.
+fn finish<const D: usize>(
+    out: Outputs,
+    scene: &Scene,
+    solver: &Solver<D>,
+    stopped: &Option<Stopped>,
+    ending: Ending,
+    json: serde_json::Value,
+    (wall, emax): (f64, f64),
+) -> Result<(), String> {
+    let completed = ending.err.is_none();
     let mut files: Vec<(&str, String)> = vec![(
         "metrics.json",
         serde_json::to_string_pretty(&json).unwrap_or_default(),
@@ -867,21 +1084,21 @@ fn run_dim<const D: usize>(
         }
     }
     for (f, text) in &files {
-        if let Err(e) = fs::write(results.dir.join(f), text) {
+        if let Err(e) = fs::write(out.results.dir.join(f), text) {
             // The run's folder stays under its hidden name rather than be published without
             // its metrics; say where it is.
             return Err(format!(
                 "cannot write {}: {e} (the run's other files are in {})",
-                results.dir.join(f).display(),
-                results.dir.display()
+                out.results.dir.join(f).display(),
+                out.results.dir.display()
             ));
         }
     }
-    if let Some(Some(f)) = frames {
+    if let Some(Some(f)) = out.frames {
         f.publish(completed)?;
     }
-    let dest = results.publish(completed)?;
-    match err {
+    let dest = out.results.publish(completed)?;
+    match ending.err {
         None => {
             eprintln!(
                 "{}: {} particles, {} steps, {:.2} s, largest relative energy error {:.2e}; results in {}",
@@ -894,7 +1111,7 @@ fn run_dim<const D: usize>(
             );
             Ok(())
         }
-        Some(e) if interrupted => Err(format!(
+        Some(e) if ending.interrupted => Err(format!(
             "{}: {e}; the results so far are in {}",
             scene.name,
             dest.display()
