@@ -733,47 +733,7 @@ fn draw_scatter(
         .enumerate()
         .filter(|(i, p)| finite_pos(p) && !value(*i).is_finite())
         .count();
-
-    // Colour assignment.
-    let finite_vals = values.iter().copied().filter(|v| v.is_finite());
-    let (vmin, vmax) = match mode {
-        ColourMode::Continuous { min, max } if min.is_finite() && max.is_finite() && max > min => (min, max),
-        _ => {
-            let (lo, hi) = finite_vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            });
-            if !lo.is_finite() {
-                (0.0, 1.0)
-            } else if hi > lo {
-                (lo, hi)
-            } else {
-                (lo - 0.5, hi + 0.5)
-            }
-        }
-    };
-    let mut categories: Vec<i64> = Vec::new();
-    if mode == ColourMode::Categorical {
-        categories = values
-            .iter()
-            .filter(|v| v.is_finite())
-            .map(|v| v.round() as i64)
-            .collect();
-        categories.sort_unstable();
-        categories.dedup();
-    }
-    let colour_of = |v: f64| -> RGBColor {
-        if !v.is_finite() {
-            return MISSING;
-        }
-        match mode {
-            ColourMode::Categorical => {
-                let k = v.round() as i64;
-                let idx = categories.binary_search(&k).unwrap_or(0);
-                palette(idx)
-            }
-            ColourMode::Continuous { .. } => colour_map((v - vmin) / (vmax - vmin)),
-        }
-    };
+    let colours = Colours::of(mode, values);
 
     let mut buf = String::new();
     {
@@ -781,14 +741,7 @@ fn draw_scatter(
         root.fill(&WHITE)?;
         let (top, rest) = root.split_vertically(40);
         top.draw(&Text::new(title.to_owned(), ((w / 2) as i32, 20), centred(20)))?;
-        let notes: Vec<String> = [
-            (skipped, "with a non-finite position not shown"),
-            (missing, "without a finite value (grey)"),
-        ]
-        .iter()
-        .filter(|(n, _)| *n > 0)
-        .map(|(n, what)| format!("{n} particle{} {what}", if *n == 1 { "" } else { "s" }))
-        .collect();
+        let notes = scatter_notes(skipped, missing);
         let rest_h = h - 40;
         let (body, strip) = if notes.is_empty() {
             (rest, None)
@@ -837,40 +790,7 @@ fn draw_scatter(
                     .map(|(i, &p)| (p, value(i)))
             };
             if let (Some(img), Some(s)) = (image.as_mut(), raster) {
-                // The same two passes, painted into the raster in backend pixel coordinates
-                // (clipped to the plotting area, as the SVG circles are by the chart).
-                let (pxr, pyr) = chart.plotting_area().get_pixel_range();
-                let s = s as usize;
-                let clip = (
-                    pxr.start.max(0) as usize * s,
-                    pyr.start.max(0) as usize * s,
-                    pxr.end.max(0) as usize * s,
-                    pyr.end.max(0) as usize * s,
-                );
-                let sf = s as f64;
-                // The chart's data-to-pixel map, calibrated on the corners of the data range
-                // and applied in floating point: backend coordinates are whole pixels, and
-                // rounding every particle to a whole pixel before supersampling would print
-                // moire stripes into a lattice.
-                let (a0, b0) = chart.backend_coord(&(xr.0, yr.0));
-                let (a1, b1) = chart.backend_coord(&(xr.1, yr.1));
-                let map = |p: (f64, f64)| -> (f64, f64) {
-                    let u = f64::from(a0) + (p.0 - xr.0) / (xr.1 - xr.0) * f64::from(a1 - a0);
-                    let v = f64::from(b0) + (p.1 - yr.0) / (yr.1 - yr.0) * f64::from(b1 - b0);
-                    // +0.5: the centre of the pixel, as plotters draws a circle there.
-                    ((u + 0.5) * sf, (v + 0.5) * sf)
-                };
-                // A disc of radius r + 1/4 pixel: about as wide as plotters' filled circle of
-                // radius r (2r + 1 pixels) less a quarter pixel each side, so particles one
-                // marker diameter apart stay distinguishable.
-                let rr = (f64::from(r) + 0.25) * sf;
-                for missing in [true, false] {
-                    for (p, v) in pts().filter(|(_, v)| v.is_finite() != missing) {
-                        let colour = if missing { MISSING } else { colour_of(v) };
-                        let (cx, cy) = map(p);
-                        img.disc(cx, cy, rr, colour, clip);
-                    }
-                }
+                paint_raster(img, s, &chart, (xr, yr), r, pts(), &colours);
             } else {
                 chart.draw_series(
                     pts()
@@ -880,59 +800,10 @@ fn draw_scatter(
                 chart.draw_series(
                     pts()
                         .filter(|(_, v)| v.is_finite())
-                        .map(|(p, v)| Circle::new(p, r, colour_of(v).filled())),
+                        .map(|(p, v)| Circle::new(p, r, colours.of_value(v).filled())),
                 )?;
             }
-
-            // Legend or colour bar.
-            let (lw, lh) = legend_area.dim_in_pixel();
-            match mode {
-                ColourMode::Categorical => {
-                    let shown = categories
-                        .len()
-                        .min(((lh.saturating_sub(40)) / 24).max(1) as usize);
-                    for (k, cat) in categories.iter().take(shown).enumerate() {
-                        let y = 30 + 24 * k as i32;
-                        legend_area.draw(&Rectangle::new([(10, y - 7), (24, y + 7)], palette(k).filled()))?;
-                        legend_area.draw(&Text::new(
-                            cat.to_string(),
-                            (32, y),
-                            TextStyle::from((FONT, 14).into_font()).pos(Pos::new(HPos::Left, VPos::Center)),
-                        ))?;
-                    }
-                    if categories.len() > shown {
-                        legend_area.draw(&Text::new(
-                            format!("+{} more", categories.len() - shown),
-                            (10, 30 + 24 * shown as i32),
-                            note_style(),
-                        ))?;
-                    }
-                }
-                ColourMode::Continuous { .. } => {
-                    let (y_top, y_bot) = (30i32, (lh as i32 - 60).max(60));
-                    let steps = 64;
-                    let bar_x = (10, 30.min(lw as i32));
-                    for s in 0..steps {
-                        let ya = y_top + (y_bot - y_top) * s / steps;
-                        let yb = y_top + (y_bot - y_top) * (s + 1) / steps;
-                        let t = 1.0 - (s as f64 + 0.5) / steps as f64;
-                        legend_area.draw(&Rectangle::new(
-                            [(bar_x.0, ya), (bar_x.1, yb + 1)],
-                            colour_map(t).filled(),
-                        ))?;
-                    }
-                    legend_area.draw(&Rectangle::new(
-                        [(bar_x.0, y_top), (bar_x.1, y_bot)],
-                        BLACK.mix(0.5).stroke_width(1),
-                    ))?;
-                    let label_style =
-                        TextStyle::from((FONT, 13).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
-                    for (frac, v) in [(0.0, vmax), (0.5, 0.5 * (vmin + vmax)), (1.0, vmin)] {
-                        let y = y_top + ((y_bot - y_top) as f64 * frac) as i32;
-                        legend_area.draw(&Text::new(fmt_num(v), (bar_x.1 + 6, y), label_style.clone()))?;
-                    }
-                }
-            }
+            draw_legend(&legend_area, &colours)?;
         } else {
             let (aw, ah) = plot_area.dim_in_pixel();
             plot_area.draw(&Text::new(
@@ -945,18 +816,203 @@ fn draw_scatter(
         root.present()?;
     }
     if let Some(img) = image {
-        let png = img.png()?;
-        let tag = format!(
-            "<image x=\"0\" y=\"0\" width=\"{w}\" height=\"{h}\" preserveAspectRatio=\"none\" \
-             href=\"data:image/png;base64,{}\"/>\n",
-            break_non_finite_words(&base64(&png))
-        );
-        match buf.rfind("</svg>") {
-            Some(i) => buf.insert_str(i, &tag),
-            None => return Err(PlotError::Drawing("no </svg> in the scatter plot".into())),
-        }
+        embed_raster(&mut buf, &img, (w, h))?;
     }
     Ok(buf)
+}
+
+/// How a scatter plot colours its values: the mode, the colour range and the categories.
+struct Colours {
+    mode: ColourMode,
+    vmin: f64,
+    vmax: f64,
+    /// The sorted distinct categories (categorical mode only).
+    categories: Vec<i64>,
+}
+
+impl Colours {
+    /// The colouring of `values` in `mode`: a continuous range given or taken from the finite
+    /// values, or the categories they round to.
+    fn of(mode: ColourMode, values: &[f64]) -> Self {
+        let finite_vals = values.iter().copied().filter(|v| v.is_finite());
+        let (vmin, vmax) = match mode {
+            ColourMode::Continuous { min, max } if min.is_finite() && max.is_finite() && max > min => {
+                (min, max)
+            }
+            _ => {
+                let (lo, hi) = finite_vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(v), b.max(v))
+                });
+                if !lo.is_finite() {
+                    (0.0, 1.0)
+                } else if hi > lo {
+                    (lo, hi)
+                } else {
+                    (lo - 0.5, hi + 0.5)
+                }
+            }
+        };
+        let mut categories: Vec<i64> = Vec::new();
+        if mode == ColourMode::Categorical {
+            categories = values
+                .iter()
+                .filter(|v| v.is_finite())
+                .map(|v| v.round() as i64)
+                .collect();
+            categories.sort_unstable();
+            categories.dedup();
+        }
+        Self {
+            mode,
+            vmin,
+            vmax,
+            categories,
+        }
+    }
+
+    /// The colour of value `v` (grey when it is not finite).
+    fn of_value(&self, v: f64) -> RGBColor {
+        if !v.is_finite() {
+            return MISSING;
+        }
+        match self.mode {
+            ColourMode::Categorical => {
+                let k = v.round() as i64;
+                let idx = self.categories.binary_search(&k).unwrap_or(0);
+                palette(idx)
+            }
+            ColourMode::Continuous { .. } => colour_map((v - self.vmin) / (self.vmax - self.vmin)),
+        }
+    }
+}
+
+/// The scatter plot's notes: how many particles are not shown or shown grey.
+fn scatter_notes(skipped: usize, missing: usize) -> Vec<String> {
+    [
+        (skipped, "with a non-finite position not shown"),
+        (missing, "without a finite value (grey)"),
+    ]
+    .iter()
+    .filter(|(n, _)| *n > 0)
+    .map(|(n, what)| format!("{n} particle{} {what}", if *n == 1 { "" } else { "s" }))
+    .collect()
+}
+
+/// The particles painted into the raster (supersampled `s` times), in backend pixel
+/// coordinates of `chart` over the data ranges `(xr, yr)`: missing values first, then the
+/// coloured ones, as discs about as wide as the SVG circles of radius `r`.
+fn paint_raster(
+    img: &mut Raster,
+    s: u32,
+    chart: &ChartContext<'_, SVGBackend<'_>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    (xr, yr): ((f64, f64), (f64, f64)),
+    r: i32,
+    pts: impl Iterator<Item = ((f64, f64), f64)> + Clone,
+    colours: &Colours,
+) {
+    // The same two passes, painted into the raster in backend pixel coordinates
+    // (clipped to the plotting area, as the SVG circles are by the chart).
+    let (pxr, pyr) = chart.plotting_area().get_pixel_range();
+    let s = s as usize;
+    let clip = (
+        pxr.start.max(0) as usize * s,
+        pyr.start.max(0) as usize * s,
+        pxr.end.max(0) as usize * s,
+        pyr.end.max(0) as usize * s,
+    );
+    let sf = s as f64;
+    // The chart's data-to-pixel map, calibrated on the corners of the data range
+    // and applied in floating point: backend coordinates are whole pixels, and
+    // rounding every particle to a whole pixel before supersampling would print
+    // moire stripes into a lattice.
+    let (a0, b0) = chart.backend_coord(&(xr.0, yr.0));
+    let (a1, b1) = chart.backend_coord(&(xr.1, yr.1));
+    let map = |p: (f64, f64)| -> (f64, f64) {
+        let u = f64::from(a0) + (p.0 - xr.0) / (xr.1 - xr.0) * f64::from(a1 - a0);
+        let v = f64::from(b0) + (p.1 - yr.0) / (yr.1 - yr.0) * f64::from(b1 - b0);
+        // +0.5: the centre of the pixel, as plotters draws a circle there.
+        ((u + 0.5) * sf, (v + 0.5) * sf)
+    };
+    // A disc of radius r + 1/4 pixel: about as wide as plotters' filled circle of
+    // radius r (2r + 1 pixels) less a quarter pixel each side, so particles one
+    // marker diameter apart stay distinguishable.
+    let rr = (f64::from(r) + 0.25) * sf;
+    for missing in [true, false] {
+        for (p, v) in pts.clone().filter(|(_, v)| v.is_finite() != missing) {
+            let colour = if missing { MISSING } else { colours.of_value(v) };
+            let (cx, cy) = map(p);
+            img.disc(cx, cy, rr, colour, clip);
+        }
+    }
+}
+
+/// The legend of a categorical plot or the colour bar of a continuous one.
+fn draw_legend(legend_area: &DrawingArea<SVGBackend<'_>, Shift>, colours: &Colours) -> Result<(), PlotError> {
+    let (lw, lh) = legend_area.dim_in_pixel();
+    let categories = &colours.categories;
+    let (vmin, vmax) = (colours.vmin, colours.vmax);
+    match colours.mode {
+        ColourMode::Categorical => {
+            let shown = categories
+                .len()
+                .min(((lh.saturating_sub(40)) / 24).max(1) as usize);
+            for (k, cat) in categories.iter().take(shown).enumerate() {
+                let y = 30 + 24 * k as i32;
+                legend_area.draw(&Rectangle::new([(10, y - 7), (24, y + 7)], palette(k).filled()))?;
+                legend_area.draw(&Text::new(
+                    cat.to_string(),
+                    (32, y),
+                    TextStyle::from((FONT, 14).into_font()).pos(Pos::new(HPos::Left, VPos::Center)),
+                ))?;
+            }
+            if categories.len() > shown {
+                legend_area.draw(&Text::new(
+                    format!("+{} more", categories.len() - shown),
+                    (10, 30 + 24 * shown as i32),
+                    note_style(),
+                ))?;
+            }
+        }
+        ColourMode::Continuous { .. } => {
+            let (y_top, y_bot) = (30i32, (lh as i32 - 60).max(60));
+            let steps = 64;
+            let bar_x = (10, 30.min(lw as i32));
+            for s in 0..steps {
+                let ya = y_top + (y_bot - y_top) * s / steps;
+                let yb = y_top + (y_bot - y_top) * (s + 1) / steps;
+                let t = 1.0 - (s as f64 + 0.5) / steps as f64;
+                legend_area.draw(&Rectangle::new(
+                    [(bar_x.0, ya), (bar_x.1, yb + 1)],
+                    colour_map(t).filled(),
+                ))?;
+            }
+            legend_area.draw(&Rectangle::new(
+                [(bar_x.0, y_top), (bar_x.1, y_bot)],
+                BLACK.mix(0.5).stroke_width(1),
+            ))?;
+            let label_style = TextStyle::from((FONT, 13).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
+            for (frac, v) in [(0.0, vmax), (0.5, 0.5 * (vmin + vmax)), (1.0, vmin)] {
+                let y = y_top + ((y_bot - y_top) as f64 * frac) as i32;
+                legend_area.draw(&Text::new(fmt_num(v), (bar_x.1 + 6, y), label_style.clone()))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The raster as a PNG `<image>` inside the SVG document `buf` of size `(w, h)`.
+fn embed_raster(buf: &mut String, img: &Raster, (w, h): (u32, u32)) -> Result<(), PlotError> {
+    let png = img.png()?;
+    let tag = format!(
+        "<image x=\"0\" y=\"0\" width=\"{w}\" height=\"{h}\" preserveAspectRatio=\"none\" \
+         href=\"data:image/png;base64,{}\"/>\n",
+        break_non_finite_words(&base64(&png))
+    );
+    match buf.rfind("</svg>") {
+        Some(i) => buf.insert_str(i, &tag),
+        None => return Err(PlotError::Drawing("no </svg> in the scatter plot".into())),
+    }
+    Ok(())
 }
 
 /// Width and height of an SVG document from its root element's attributes.
