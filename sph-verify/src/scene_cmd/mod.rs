@@ -43,7 +43,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use sph_core::decomp::{Comm, SelfComm};
+use sph_core::decomp::{Comm, DecompError, Decomposed, SelfComm};
 use sph_core::diagnostics::Diagnostics;
 use sph_core::diagnostics::EnergyNorm;
 use sph_core::measure::{
@@ -495,6 +495,126 @@ fn run_dim<const D: usize>(
         }
         hit
     };
+    let Prepared {
+        out,
+        mut solver,
+        meta,
+        series,
+        initial,
+        driver,
+        restarted,
+    } = prepare::<D>(scene, out_dir, restart)?;
+    let dx = scene.discretisation.dx;
+    let h0 = scene.h();
+    let end = scene.time.end;
+    let (schedule, skipped) = remaining_schedule(scene, &solver, restarted.is_some());
+    let driver = RefCell::new(driver);
+    let every = scene.output.checkpoint_every;
+    let mut checkpoints = Checkpoints {
+        path: out.results.dir.join("checkpoint.bin"),
+        hash: restart.hash,
+        every,
+        next: every.map(|e| ((solver.state.t / e).floor() + 1.0) * e),
+        driver: &driver,
+    };
+    let mut bar = crate::progress::RunProgress::new(&scene.name, end, progress);
+    let io = IoErrors::default();
+    let d0: Option<Diagnostics> = restarted.as_ref().map(|_| initial_diagnostics(&driver.borrow()));
+    let mut writer = OutputWriter {
+        series,
+        rows: MeasureRows {
+            scene,
+            meta: &meta,
+            dx,
+            h0,
+        },
+        frame_dir: out.frame_dir.as_deref(),
+        initial,
+        pvd: Vec::new(),
+        d0,
+        driver: &driver,
+        noise: NoiseWatch::of(scene),
+        skipped,
+        restarted: restarted.is_some(),
+        io: &io,
+    };
+    let on_output = |s: &Solver<D>, k, d: &Diagnostics| writer.output(s, k, d);
+    let on_step = |s: &Solver<D>| {
+        bar.update(s.state.step, s.state.t, s.dt_last);
+        if let Err(e) = checkpoints.after_step(s) {
+            io.fail(e);
+        }
+    };
+    let stop = || interrupt.load(Ordering::Relaxed) || io.failed.get() || over_wall();
+    ready.go();
+    let run = run_on(
+        decomposed.as_mut(),
+        &mut solver,
+        &schedule,
+        (on_output, on_step, stop),
+    );
+    let (diags, stopped) = match run {
+        Ok(r) => r,
+        Err(e) => return Err(out.discard(format!("{}: {e}", scene.name))),
+    };
+    bar.finish();
+    let OutputWriter {
+        series, d0, noise, ..
+    } = writer;
+    drop(series);
+    // Stopped between two steps (interrupt or --max-wall): the last step is complete, so the
+    // run can be continued from it with --restart.
+    let stopped_between = matches!(stopped, Some(Stopped::Interrupted)) && io.first.borrow().is_none();
+    if stopped_between && decomposed.is_none() {
+        if let Err(e) = checkpoints.write(&solver) {
+            io.fail(e);
+        }
+    }
+    let ending = Ending::of(
+        &stopped,
+        stopped_between,
+        io.first.into_inner(),
+        (wall_hit.get(), interrupt.load(Ordering::Relaxed), max_wall),
+        &solver,
+        end,
+    );
+    let wall = start.elapsed().as_secs_f64();
+    let d0 = d0.as_ref().unwrap_or(&diags[0]);
+    let emax = diags
+        .iter()
+        .map(|d| energy_rel_err(d, d0))
+        .fold(driver.borrow().4, f64::max);
+    let summary = RunSummary {
+        wall,
+        emax,
+        last: diags.last().expect("t = 0 is always recorded"),
+        restarted,
+        ranks: decomposed.as_ref().map(ranks_layout),
+    };
+    let json = metrics_value(scene, &solver, &ending, &noise, &meta, &out.results.dir, &summary);
+    finish(out, scene, &solver, &stopped, ending, json, (wall, emax))
+}
+
+/// What a run starts from: its staged folders, the solver (restored from the checkpoint in a
+/// restarted run), the [`RunMeta`], the opened series, the reference of `displacement`, the
+/// driver data and the checkpoint it continues from.
+struct Prepared<const D: usize> {
+    out: Outputs,
+    solver: Solver<D>,
+    meta: RunMeta,
+    series: SeriesSet,
+    initial: Option<InitialPositions>,
+    driver: DriverData,
+    restarted: Option<String>,
+}
+
+/// The run prepared: folders staged and the series opened before any compute, the solver
+/// built, a checkpoint restored; on an error the staged folders are removed.
+fn prepare<const D: usize>(
+    scene: &Scene,
+    out_dir: &Path,
+    restart: &Restart<'_>,
+) -> Result<Prepared<D>, String> {
     let out = Outputs::create(scene, out_dir)?;
     let main = match TimeSeries::create(&out.results.dir.join("timeseries.csv")) {
         Ok(s) => s,
@@ -519,10 +639,8 @@ fn run_dim<const D: usize>(
         },
         Err(e) => return Err(out.discard(e)),
     };
-    let dx = scene.discretisation.dx;
-    let h0 = scene.h();
     // The reference of `displacement` is the state at t = 0, also in a restarted run.
-    let mut initial: Option<InitialPositions> = out
+    let initial: Option<InitialPositions> = out
         .frame_dir
         .as_ref()
         .map(|_| InitialPositions::of(&solver.state));
@@ -537,50 +655,140 @@ fn run_dim<const D: usize>(
         restarted = Some(ck.display().to_string());
     }
 
-    let end = scene.time.end;
-    let (schedule, skipped) = remaining_schedule(scene, &solver, restarted.is_some());
-    let driver = RefCell::new(driver);
-    let ck_every = scene.output.checkpoint_every;
-    let mut next_ck = ck_every.map(|e| ((solver.state.t / e).floor() + 1.0) * e);
-    let write_checkpoint = |s: &Solver<D>| -> Result<(), String> {
+    Ok(Prepared {
+        out,
+        solver,
+        meta,
+        series,
+        initial,
+        driver,
+        restarted,
+    })
+}
+
+/// The schedule run on the whole solver, or on this rank's part with the whole state
+/// mirrored into `solver` at an interrupt (for the report of where it stopped).
+fn run_on<const D: usize>(
+    decomposed: Option<&mut Decomposed<'_, D>>,
+    solver: &mut Solver<D>,
+    schedule: &[f64],
+    (on_output, on_step, stop): (
+        impl FnMut(&Solver<D>, usize, &Diagnostics),
+        impl FnMut(&Solver<D>),
+        impl Fn() -> bool,
+    ),
+) -> Result<(Vec<Diagnostics>, Option<Stopped>), DecompError> {
+    match decomposed {
+        None => Ok(run_schedule(solver, schedule, on_output, on_step, stop)),
+        Some(d) => sph_core::decomp::run_schedule(d, Some(&mut *solver), schedule, on_output, on_step, stop)
+            .and_then(|(diags, stopped)| {
+                if matches!(stopped, Some(Stopped::Interrupted)) {
+                    d.mirror_into(Some(solver))?;
+                }
+                Ok((diags, stopped))
+            }),
+    }
+}
+
+/// The initial kinetic, internal and total energy a checkpoint's driver data keeps (the
+/// reference of `energy_rel_err` in a restarted run).
+fn initial_diagnostics(driver: &DriverData) -> Diagnostics {
+    let (_, kinetic, internal, total, _) = *driver;
+    Diagnostics {
+        kinetic,
+        internal,
+        total,
+        ..Default::default()
+    }
+}
+
+/// Per rank, its owned and halo particle counts (metrics.json `ranks`).
+fn ranks_layout<const D: usize>(d: &Decomposed<'_, D>) -> Vec<serde_json::Value> {
+    d.layout()
+        .iter()
+        .map(|&(owned, held)| serde_json::json!({"owned": owned, "halo": held - owned}))
+        .collect::<Vec<_>>()
+}
+
+/// A run's checkpoints: `checkpoint.bin` at `path` after the first step at or past each
+/// multiple of `every` (`[output] checkpoint_every`), and at a stop between two steps.
+struct Checkpoints<'a> {
+    path: PathBuf,
+    /// The scene's hash, which a restart checks.
+    hash: u64,
+    every: Option<f64>,
+    /// The next multiple of `every`.
+    next: Option<f64>,
+    driver: &'a RefCell<DriverData>,
+}
+
+impl Checkpoints<'_> {
+    /// The checkpoint of `s` with the driver data written (replacing the previous one).
+    fn write<const D: usize>(&self, s: &Solver<D>) -> Result<(), String> {
         let mut c = s.checkpoint().map_err(|e| e.to_string())?;
-        c.scene_hash = restart.hash;
-        c.driver = encode_driver(&driver.borrow());
-        c.write(&out.results.dir.join("checkpoint.bin"))
-            .map_err(|e| e.to_string())
-    };
-    let mut bar = crate::progress::RunProgress::new(&scene.name, end, progress);
-    let mut pvd: Vec<(f64, String)> = Vec::new();
-    // The first output error stops the run (the rest would not be written either).
-    let io_error: RefCell<Option<String>> = RefCell::new(None);
-    let io_failed = Cell::new(false);
-    let mut d0: Option<Diagnostics> = restarted.as_ref().map(|_| {
-        let (_, kinetic, internal, total, _) = *driver.borrow();
-        Diagnostics {
-            kinetic,
-            internal,
-            total,
-            ..Default::default()
+        c.scene_hash = self.hash;
+        c.driver = encode_driver(&self.driver.borrow());
+        c.write(&self.path).map_err(|e| e.to_string())
+    }
+
+    /// After a step: the checkpoint written if the step reached the next multiple.
+    fn after_step<const D: usize>(&mut self, s: &Solver<D>) -> Result<(), String> {
+        if let (Some(every), Some(next)) = (self.every, self.next) {
+            if s.state.t >= next * (1.0 - 1e-12) {
+                self.next = Some(((s.state.t / every).floor() + 1.0) * every);
+                return self.write(s);
+            }
         }
-    });
-    let fail = |e: String| {
-        io_failed.set(true);
-        io_error.borrow_mut().get_or_insert(e);
-    };
-    let noise = NoiseWatch::of(scene);
-    let rows = MeasureRows {
-        scene,
-        meta: &meta,
-        dx,
-        h0,
-    };
-    let on_output = |s: &Solver<D>, k, d: &Diagnostics| {
-        noise.observe(s, &scene.name);
-        let d0 = d0.get_or_insert_with(|| d.clone());
+        Ok(())
+    }
+}
+
+/// The run's output errors: the first (it stops the run; the rest would not be written
+/// either) and whether there was one, asked between steps.
+#[derive(Default)]
+struct IoErrors {
+    first: RefCell<Option<String>>,
+    failed: Cell<bool>,
+}
+
+impl IoErrors {
+    /// An output error recorded (only the first is kept).
+    fn fail(&self, e: String) {
+        self.failed.set(true);
+        self.first.borrow_mut().get_or_insert(e);
+    }
+}
+
+/// What writes the outputs: the series, the frames, the noise watch, the initial
+/// diagnostics and the driver data the checkpoints keep.
+struct OutputWriter<'a> {
+    series: SeriesSet,
+    rows: MeasureRows<'a>,
+    frame_dir: Option<&'a Path>,
+    /// The reference of `displacement` (the state at t = 0, also in a restarted run).
+    initial: Option<InitialPositions>,
+    /// The frames so far (`series.pvd`).
+    pvd: Vec<(f64, String)>,
+    /// The diagnostics at t = 0 (from the checkpoint in a restarted run).
+    d0: Option<Diagnostics>,
+    driver: &'a RefCell<DriverData>,
+    noise: NoiseWatch,
+    /// Outputs the checkpointed run already wrote.
+    skipped: usize,
+    restarted: bool,
+    io: &'a IoErrors,
+}
+
+impl OutputWriter<'_> {
+    /// Output `k` of the schedule: the noise watch, the driver data, then (except a restarted
+    /// run's output 0, the checkpointed state) the series rows and the frame.
+    fn output<const D: usize>(&mut self, s: &Solver<D>, k: usize, d: &Diagnostics) {
+        self.noise.observe(s, &self.rows.scene.name);
+        let d0 = self.d0.get_or_insert_with(|| d.clone());
         {
-            let mut dr = driver.borrow_mut();
+            let mut dr = self.driver.borrow_mut();
             *dr = (
-                (k + skipped) as u64 + 1,
+                (k + self.skipped) as u64 + 1,
                 d0.kinetic,
                 d0.internal,
                 d0.total,
@@ -588,86 +796,20 @@ fn run_dim<const D: usize>(
             );
         }
         // After a restart, output 0 is the checkpointed state, not an output time.
-        if restarted.is_some() && k == 0 {
+        if self.restarted && k == 0 {
             return;
         }
-        let k = k + skipped;
-        series.write(s, d, d0, &rows).into_iter().for_each(fail);
-        if let Some(dir) = &out.frame_dir {
-            write_frame(dir, k, s, scene, (&mut initial, &mut pvd))
-                .into_iter()
-                .for_each(fail);
+        let k = k + self.skipped;
+        for e in self.series.write(s, d, d0, &self.rows) {
+            self.io.fail(e);
         }
-    };
-    let on_step = |s: &Solver<D>| {
-        bar.update(s.state.step, s.state.t, s.dt_last);
-        if let (Some(every), Some(next)) = (ck_every, next_ck) {
-            if s.state.t >= next * (1.0 - 1e-12) {
-                next_ck = Some(((s.state.t / every).floor() + 1.0) * every);
-                if let Err(e) = write_checkpoint(s) {
-                    fail(e);
-                }
+        if let Some(dir) = self.frame_dir {
+            let scene = self.rows.scene;
+            for e in write_frame(dir, k, s, scene, (&mut self.initial, &mut self.pvd)) {
+                self.io.fail(e);
             }
-        }
-    };
-    let stop = || interrupt.load(Ordering::Relaxed) || io_failed.get() || over_wall();
-    ready.go();
-    let (diags, stopped) = match decomposed.as_mut() {
-        None => run_schedule(&mut solver, &schedule, on_output, on_step, stop),
-        Some(d) => {
-            let r = sph_core::decomp::run_schedule(d, Some(&mut solver), &schedule, on_output, on_step, stop)
-                .and_then(|(diags, stopped)| {
-                    // The whole state at the stop, for the report of where it stopped.
-                    if matches!(stopped, Some(Stopped::Interrupted)) {
-                        d.mirror_into(Some(&mut solver))?;
-                    }
-                    Ok((diags, stopped))
-                });
-            match r {
-                Ok(r) => r,
-                Err(e) => return Err(out.discard(format!("{}: {e}", scene.name))),
-            }
-        }
-    };
-    bar.finish();
-    drop(series);
-    // Stopped between two steps (interrupt or --max-wall): the last step is complete, so the
-    // run can be continued from it with --restart.
-    let stopped_between = matches!(stopped, Some(Stopped::Interrupted)) && io_error.borrow().is_none();
-    if stopped_between && decomposed.is_none() {
-        if let Err(e) = write_checkpoint(&solver) {
-            fail(e);
         }
     }
-    let ending = Ending::of(
-        &stopped,
-        stopped_between,
-        io_error.into_inner(),
-        (wall_hit.get(), interrupt.load(Ordering::Relaxed), max_wall),
-        &solver,
-        end,
-    );
-    let wall = start.elapsed().as_secs_f64();
-    let d0 = d0.as_ref().unwrap_or(&diags[0]);
-    let emax = diags
-        .iter()
-        .map(|d| energy_rel_err(d, d0))
-        .fold(driver.borrow().4, f64::max);
-    let ranks = decomposed.as_ref().map(|d| {
-        d.layout()
-            .iter()
-            .map(|&(owned, held)| serde_json::json!({"owned": owned, "halo": held - owned}))
-            .collect::<Vec<_>>()
-    });
-    let summary = RunSummary {
-        wall,
-        emax,
-        last: diags.last().expect("t = 0 is always recorded"),
-        restarted,
-        ranks,
-    };
-    let json = metrics_value(scene, &solver, &ending, &noise, &meta, &out.results.dir, &summary);
-    finish(out, scene, &solver, &stopped, ending, json, (wall, emax))
 }
 
 /// The staged output folders of a run: the results, and the frames' folder when VTK is on.
