@@ -333,7 +333,7 @@ fn slice_figure(
             fmt_num(s.fig_t * 1e6),
             fmt_num(dx_um)
         ),
-        &s,
+        s,
         dx_um,
         pair,
         ("I: constant scalar h", "II: tensor h"),
