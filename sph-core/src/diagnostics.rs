@@ -123,6 +123,21 @@ pub enum FailureCause {
     /// The equation of state could not be evaluated.
     #[error("equation of state: {0}")]
     Eos(String),
+    /// A particle's support grew past half a periodic length: the minimum-image search would
+    /// miss the far image of a neighbour (METHOD.md §4; scene validation checks it only at
+    /// the start, so evolving smoothing is checked every step).
+    #[error(
+        "support radius {radius:.6e} m exceeds half the periodic length {length:.6e} m of axis \
+         {axis}: a neighbour could lie nearer through its other image"
+    )]
+    SupportExceedsPeriod {
+        /// The particle's search radius (longest semi-axis of its support).
+        radius: f64,
+        /// The periodic axis (0 = x).
+        axis: usize,
+        /// Its periodic length.
+        length: f64,
+    },
     /// A particle of an axisymmetric run reached or crossed the axis (`r <= 0`).
     #[error("crossed the axis of symmetry (r = {0:.6e})")]
     CrossedAxis(f64),

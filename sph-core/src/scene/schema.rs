@@ -20,8 +20,9 @@ use crate::solver::{EnergyUpdate, IsolatedParticles};
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SceneDomain {
     /// `periodic = { x = [lo, hi], y = .., z = .. }`: the periodic interval `[lo, hi)` of each
-    /// axis (index 0 = x); `None` = open. Each periodic interval must be at least 4 support
-    /// radii (`4 * 2h`) long, and every particle must lie inside it.
+    /// axis (index 0 = x); `None` = open. Each periodic interval must be at least 2 support
+    /// radii (`2 * 2h`) long (METHOD.md §4; the solver stops a run whose supports grow past
+    /// half of it), and every particle must lie inside it.
     pub periodic: [Option<(f64, f64)>; 3],
 }
 

@@ -209,13 +209,16 @@ impl Scene {
             if !(lo.is_finite() && hi.is_finite() && lo < hi) {
                 return Err(e(&f, format!("needs finite lo < hi, got [{lo}, {hi}]")));
             }
-            let min_len = 4.0 * self.support_radius();
+            // The minimum-image search is exact while every support radius is at most half
+            // the period (METHOD.md §4); supports that grow are checked by the solver every
+            // step (`FailureCause::SupportExceedsPeriod`).
+            let min_len = 2.0 * self.support_radius();
             if hi - lo < min_len {
                 return Err(e(
                     &f,
                     format!(
-                        "length {} is shorter than 4 support radii (4 x 2h = {}): a \
-                         particle would see its own periodic image",
+                        "length {} is shorter than 2 support radii (2 x 2h = {}): a \
+                         neighbour could lie nearer through its other periodic image",
                         num(hi - lo),
                         num(min_len)
                     ),
@@ -732,9 +735,9 @@ mod tests {
             ),
             (
                 "[time]",
-                "[domain]\nperiodic = { x = [-10.0, 0.0] }\n[time]",
+                "[domain]\nperiodic = { x = [-5.0, 0.0] }\n[time]",
                 "domain.periodic.x",
-                "4 support radii",
+                "2 support radii",
             ),
             (
                 "[time]",
@@ -845,6 +848,30 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A periodic length of exactly 2 support radii (`4h`) is accepted, one just shorter is
+    /// rejected naming the axis (METHOD.md §4).
+    #[test]
+    fn periodic_length_of_two_support_radii_is_the_limit() {
+        let strip = |len: &str| {
+            format!(
+                "[scene]\nname = \"strip\"\ndimension = 2\n\
+                 [discretisation]\ndx = 1.0\nlattice = \"square\"\nh_over_dx = 1.5\n\
+                 smoothing = \"constant-scalar\"\ncorrection = \"fpm\"\n\
+                 [domain]\nperiodic = {{ x = [0.0, 8.0], y = [0.0, {len}] }}\n\
+                 [time]\nend = 1.0\n\
+                 [[materials]]\nname = \"m\"\npreset = \"paper-steel\"\n\
+                 [[bodies]]\nname = \"b\"\nmaterial = \"m\"\n\
+                 shapes = [ {{ type = \"box\", min = [0.0, 0.0], max = [8.0, 6.0] }} ]\n"
+            )
+        };
+        // h = 1.5: support radius 3, limit 6.
+        let s = parse(&strip("6.0")).unwrap();
+        assert_eq!(s.build::<2>().unwrap().particles.len(), 48);
+        let e = parse(&strip("5.99")).unwrap_err();
+        assert_eq!(e.field, "domain.periodic.y", "{e}");
+        assert!(e.reason.contains("2 support radii"), "{e}");
     }
 
     #[test]

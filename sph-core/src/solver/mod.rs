@@ -989,6 +989,16 @@ impl<const D: usize> Solver<D> {
                 if axi && p.x[i][0] <= 0.0 {
                     return Some((i, FailureCause::CrossedAxis(p.x[i][0])));
                 }
+                // A neighbour lies within `radius` (strictly), so its nearest image is itself
+                // while `radius <= L / 2` (METHOD.md §4).
+                for (axis, iv) in self.domain.periodic.iter().enumerate() {
+                    let Some((lo, hi)) = *iv else { continue };
+                    let length = hi - lo;
+                    let radius = self.kc.radius.get(i).copied().unwrap_or(0.0);
+                    if radius > 0.5 * length {
+                        return Some((i, FailureCause::SupportExceedsPeriod { radius, axis, length }));
+                    }
+                }
                 if !p.v[i].iter().all(|v| v.is_finite()) {
                     return Some((i, FailureCause::NonFinite("velocity")));
                 }

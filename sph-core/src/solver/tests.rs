@@ -459,3 +459,31 @@ fn evaluate_forces_reproduces_the_step_forces() {
     let after = s.evaluate_forces().unwrap().to_vec();
     assert_eq!(before, after);
 }
+
+/// A support radius above half a periodic length stops the run (METHOD.md §4): a 1D
+/// periodic line of 2.6 mm supports runs on a 6 mm period and stops on a 5 mm one.
+#[test]
+fn support_past_half_the_period_stops_the_run() {
+    let dx = 1e-3;
+    let mat = material::paper_steel_elastic();
+    for (n, stops) in [(6usize, false), (5, true)] {
+        let mut p = Particles::<1>::new();
+        for i in 0..n {
+            let x = Vect::<1>::new((i as f64 + 0.5) * dx);
+            let v = Vect::<1>::new(1.0 * (2.0 * std::f64::consts::PI * x[0] / (n as f64 * dx)).sin());
+            p.push(x, v, mat.rho0 * dx, mat.rho0, 1.3 * dx, 0, 0);
+        }
+        let mut domain = Domain::<1>::open();
+        domain.periodic[0] = Some((0.0, n as f64 * dx));
+        let state = State::new(p, vec![None; n]);
+        let mut s = Solver::new(state, vec![mat.clone()], domain, SolverConfig::default()).unwrap();
+        match s.step() {
+            Err(e) if stops => assert!(
+                matches!(e.cause, FailureCause::SupportExceedsPeriod { axis: 0, .. }),
+                "{e}"
+            ),
+            Ok(_) if !stops => {}
+            other => panic!("period {n} dx: {other:?}"),
+        }
+    }
+}

@@ -40,7 +40,7 @@ const CFL: f64 = 0.3;
 const V_BLOCK: f64 = 10.0;
 /// Strain amplitude of the standing modes.
 const STRAIN: f64 = 1e-6;
-/// Strip width in spacings (periodic: at least 4 support radii, 10.4 dx).
+/// Strip width in spacings (periodic: at least 2 support radii, 5.2 dx; METHOD.md §4).
 const ACROSS: usize = 12;
 
 /// Metric key of a Poisson ratio: 0.499 -> "nu0499".

@@ -1,15 +1,20 @@
-//! One run of `wave_speed`: the linearised discrete prediction, the run and its fit.
+//! One run of `wave_speed`: its scene, the linearised discrete prediction, the run and its
+//! fit.
 
 use std::f64::consts::PI;
 use std::time::Instant;
 
 use sph_core::diagnostics::EnergyNorm;
 use sph_core::operator::{build_from_tensors, Correction, OperatorConfig};
-use sph_core::solver::{EnergyUpdate, Solver, SolverConfig, State};
-use sph_core::{Domain, Mat, Particles, Vect};
+use sph_core::material::Material;
+use sph_core::run::build_solver_with;
+use sph_core::scene::{InitialState, Scene, SmoothingKind};
+use sph_core::solver::{EnergyUpdate, Solver, SolverConfig};
+use sph_core::{Domain, Mat, Vect};
 
 use super::fit::fit_frequency;
-use super::{Elastic, Job, Outcome, CFL, ETA, PERIODS, STRAIN, WAVELENGTH};
+use super::{Elastic, Job, Outcome, Smooth, CFL, ETA, PERIODS, STRAIN, WAVELENGTH};
+use crate::box_scene::{BoxBody, BoxScene};
 
 /// Speed of the linearised discrete scheme for a laterally uniform longitudinal mode on the
 /// periodic lattice `x0` (line and strips): `k_eff` from the operator's gradient of
@@ -58,6 +63,41 @@ fn discrete_speed<const D: usize>(
     (c_disc, long_wave)
 }
 
+/// The scene of a run: the block `[0, lambda] x [0, b]^(D-1)` on a square lattice of
+/// spacing `dx` (`h = ETA dx`), periodic along the wave and, for the line and strips, across
+/// (the strips' `b = 6 dx` passes the 2-support-radii rule, METHOD.md §4).
+fn scene_of(job: &Job, mat: &Material, dx: f64, b: f64) -> Result<Scene, String> {
+    let dim = job.geom.dim();
+    let mut max = vec![b; dim];
+    max[0] = WAVELENGTH;
+    let mut s = BoxScene {
+        name: format!("wave-speed-{}", job.geom.name()),
+        dim,
+        dx,
+        h_over_dx: ETA,
+        origin: None,
+        materials: vec![mat.clone()],
+        bodies: vec![BoxBody::new("solid", vec![0.0; dim], max, vec![0.0; dim])],
+    }
+    .scene()?;
+    // The run's smoothing and correction come from its `SolverConfig`; the scene's keys say
+    // the same (the periodic rule is checked on them).
+    s.discretisation.smoothing = match job.smooth {
+        Smooth::Tensor => SmoothingKind::Tensor,
+        Smooth::ConstantScalar => SmoothingKind::ConstantScalar,
+        Smooth::DensityScaled => SmoothingKind::DensityScaled,
+    };
+    s.discretisation.correction = job.corr;
+    s.domain.periodic[0] = Some((0.0, WAVELENGTH));
+    if !job.geom.is_bar() {
+        for k in 1..dim {
+            s.domain.periodic[k] = Some((0.0, b));
+        }
+    }
+    s.validate().map_err(|e| e.to_string())?;
+    Ok(s)
+}
+
 fn run_job<const D: usize>(job: &Job) -> Outcome {
     let mat = job.solid.material();
     let el = Elastic::of(&mat);
@@ -78,49 +118,6 @@ fn run_job<const D: usize>(job: &Job) -> Outcome {
     let period = WAVELENGTH / c_exact;
     let steps = (PERIODS * period / dt).ceil() as usize;
 
-    // Lattice.
-    let counts: [usize; 3] = [ppw, across, across];
-    let mut domain = Domain::<D>::open();
-    domain.periodic[0] = Some((0.0, WAVELENGTH));
-    if !job.geom.is_bar() {
-        for kk in 1..D {
-            domain.periodic[kk] = Some((0.0, counts[kk] as f64 * dx));
-        }
-    }
-    let centre = 0.5 * b;
-    let mut p = Particles::<D>::new();
-    let total: usize = counts[..D].iter().product();
-    let mass = mat.rho0 * dx.powi(D as i32);
-    for flat in 0..total {
-        let mut x = Vect::<D>::zeros();
-        let mut r = flat;
-        for kk in 0..D {
-            x[kk] = ((r % counts[kk]) as f64 + 0.5) * dx;
-            r /= counts[kk];
-        }
-        let mut v = Vect::<D>::zeros();
-        v[0] = v0 * (k * x[0]).sin();
-        if job.geom.is_bar() {
-            // Poisson lateral velocity of the same mode: v_y = -nu (y - y_c) dv_x/dx.
-            let dvx = v0 * k * (k * x[0]).cos();
-            for kk in 1..D {
-                v[kk] = -el.nu * (x[kk] - centre) * dvx;
-            }
-        }
-        p.push(x, v, mass, mat.rho0, h, 0, 0);
-    }
-    let n = p.len();
-    let x0 = p.x.clone();
-    let sin_k: Vec<f64> = x0.iter().map(|x| (k * x[0]).sin()).collect();
-    let norm: f64 = sin_k.iter().map(|s| mass * s * s).sum();
-
-    let (c_discrete, long_wave) = if job.geom.is_bar() {
-        (None, None)
-    } else {
-        let vol = vec![dx.powi(D as i32); n];
-        discrete_speed::<D>(&x0, &vol, &p.g, &domain, job.corr, k, c_l, dt)
-    };
-
     let config = SolverConfig {
         smoothing: job.smooth.model(),
         operator: OperatorConfig {
@@ -136,20 +133,57 @@ fn run_job<const D: usize>(job: &Job) -> Outcome {
     };
     let mut out = Outcome {
         job: *job,
-        particles: n,
+        particles: 0,
         steps,
         dt,
         c_exact,
         c_reference,
         c_measured: Err("not run".to_owned()),
-        c_discrete,
-        long_wave,
+        c_discrete: None,
+        long_wave: None,
         fit_residual: f64::NAN,
         energy_change: f64::NAN,
         fallbacks: 0,
         mean_neighbours: f64::NAN,
         wall_seconds: f64::NAN,
     };
+
+    let start = Instant::now();
+    // The mode: `v_x = V0 sin(k x)`, in the bar with the Poisson lateral velocity of the
+    // same mode, `v_y = -nu (y - y_c) dv_x/dx` (likewise `z`).
+    let centre = 0.5 * b;
+    let mode = |init: &mut InitialState<D>| {
+        let p = &mut init.particles;
+        for (x, v) in p.x.iter().zip(p.v.iter_mut()) {
+            v[0] = v0 * (k * x[0]).sin();
+            if job.geom.is_bar() {
+                let dvx = v0 * k * (k * x[0]).cos();
+                for kk in 1..D {
+                    v[kk] = -el.nu * (x[kk] - centre) * dvx;
+                }
+            }
+        }
+    };
+    let built = scene_of(job, &mat, dx, b)
+        .and_then(|scene| build_solver_with::<D>(&scene, config, mode).map_err(|e| e.to_string()));
+    let (mut solver, init) = match built {
+        Ok(s) => s,
+        Err(e) => {
+            out.c_measured = Err(format!("setup: {e}"));
+            return out;
+        }
+    };
+    let p = &init.particles;
+    let n = p.len();
+    out.particles = n;
+    let x0 = &p.x;
+    let sin_k: Vec<f64> = x0.iter().map(|x| (k * x[0]).sin()).collect();
+    let norm: f64 = sin_k.iter().zip(&p.m).map(|(s, m)| m * s * s).sum();
+    if !job.geom.is_bar() {
+        let vol = vec![dx.powi(D as i32); n];
+        (out.c_discrete, out.long_wave) =
+            discrete_speed::<D>(x0, &vol, &p.g, &init.domain, job.corr, k, c_l, dt);
+    }
     let amplitude = |s: &Solver<D>| -> f64 {
         let pp = &s.state.particles;
         let mut acc = 0.0;
@@ -159,15 +193,6 @@ fn run_job<const D: usize>(job: &Job) -> Outcome {
         acc / norm
     };
 
-    let start = Instant::now();
-    let state = State::new(p, vec![None; n]);
-    let mut solver = match Solver::new(state, vec![mat], domain, config) {
-        Ok(s) => s,
-        Err(e) => {
-            out.c_measured = Err(format!("setup: {e}"));
-            return out;
-        }
-    };
     solver.discard_last_good();
     let d0 = solver.diagnostics();
     out.mean_neighbours = d0.neighbours_mean;
