@@ -48,6 +48,7 @@ pub mod bad_inputs;
 pub mod blowups;
 pub mod common;
 pub mod contact;
+mod degenerate;
 pub mod hypervelocity;
 pub mod incompressible;
 pub mod restart;
@@ -59,9 +60,9 @@ use std::time::Instant;
 
 use sph_core::diagnostics::EnergyNorm;
 use sph_core::material::{self, Material};
-use sph_core::operator::{build_from_tensors, Correction, OperatorConfig};
-use sph_core::solver::{Solver, SolverConfig, State};
-use sph_core::{Domain, Mat, Particles, SmoothingModel, Vect};
+use sph_core::operator::Correction;
+use sph_core::solver::SolverConfig;
+use sph_core::{Particles, SmoothingModel, Vect};
 
 use crate::box_scene::BoxBody;
 use crate::check::{Check, CheckContext, CheckError, CheckReport, Table, Tier};
@@ -123,10 +124,6 @@ fn variant_key(v: Correction) -> &'static str {
 
 fn smoothing_key(s: SmoothingModel) -> &'static str {
     common::smooth_key(s)
-}
-
-fn config(correction: Correction, smoothing: SmoothingModel, cfl: f64) -> SolverConfig {
-    common::config(correction, smoothing, cfl)
 }
 
 /// The two cases of the Courant-number study.
@@ -285,94 +282,6 @@ fn bisect(case: CflCase, n: usize, steps: usize, c: Correction, s: SmoothingMode
     }
 }
 
-// ---------------------------------------------------------------------------------------------
-// Part 2: degenerate neighbourhoods
-// ---------------------------------------------------------------------------------------------
-
-struct DegenerateRow {
-    case: &'static str,
-    correction: Correction,
-    particles: usize,
-    op_fallbacks: usize,
-    solver_fallbacks: u64,
-    steps: u64,
-    error: Option<String>,
-}
-
-impl DegenerateRow {
-    fn ok(&self) -> bool {
-        match &self.error {
-            // Continued: the fallbacks are counted (zero is legitimate for `none`, which has no
-            // correction to fall back from, and for a neighbourhood that stays well-posed).
-            None => true,
-            Some(e) => e.contains("step ") && e.contains("t = ") && e.contains("particle"),
-        }
-    }
-}
-
-fn degenerate_sets() -> Vec<(&'static str, Vec<Vect<2>>)> {
-    let mut lone = Vec::new();
-    for j in 0..5 {
-        for i in 0..5 {
-            lone.push(Vect::<2>::new(i as f64 * DX, j as f64 * DX));
-        }
-    }
-    // Just inside the support of the right column only.
-    lone.push(Vect::<2>::new(4.0 * DX + 2.2 * DX, 2.0 * DX));
-    let row: Vec<Vect<2>> = (0..8).map(|i| Vect::<2>::new(i as f64 * DX, 0.0)).collect();
-    let pair = vec![Vect::<2>::new(0.0, 0.0), Vect::<2>::new(DX, 0.0)];
-    vec![
-        ("lone particle next to a block", lone),
-        ("collinear row", row),
-        ("two-particle fragment", pair),
-    ]
-}
-
-fn degenerate_one(case: &'static str, x: &[Vect<2>], c: Correction, steps: usize) -> DegenerateRow {
-    let mat = material::paper_steel_elastic();
-    let np = x.len();
-    let h = ETA * DX;
-    let vol = vec![DX * DX; np];
-    let g = vec![Mat::<2>::identity() / h; np];
-    let opcfg = OperatorConfig {
-        correction: c,
-        ..Default::default()
-    };
-    let op = build_from_tensors(x, &vol, &g, &Domain::open(), opcfg);
-    let op_fallbacks = op.fallbacks.total();
-    let mut p = Particles::<2>::new();
-    for (k, xi) in x.iter().enumerate() {
-        let v = Vect::<2>::new(V0 * (k as f64 * 0.7).sin(), V0 * (k as f64 * 1.3).cos());
-        p.push(*xi, v, mat.rho0 * DX * DX, mat.rho0, h, 0, 0);
-    }
-    let mut row = DegenerateRow {
-        case,
-        correction: c,
-        particles: np,
-        op_fallbacks,
-        solver_fallbacks: 0,
-        steps: 0,
-        error: None,
-    };
-    let cfg = config(c, SmoothingModel::Tensor, 0.3);
-    let mut solver = match Solver::new(State::new(p, vec![None; np]), vec![mat], Domain::open(), cfg) {
-        Ok(s) => s,
-        Err(e) => {
-            row.error = Some(e.to_string());
-            return row;
-        }
-    };
-    for _ in 0..steps {
-        if let Err(e) = solver.step() {
-            row.error = Some(e.to_string());
-            break;
-        }
-    }
-    row.steps = solver.state.step;
-    row.solver_fallbacks = solver.fallbacks_total;
-    row
-}
-
 impl Check for Stability {
     fn name(&self) -> &'static str {
         "stability"
@@ -389,402 +298,402 @@ impl Check for Stability {
         let mut md = String::new();
 
         let t_start = Instant::now();
-        // Part 1: the Courant numbers, bisections run side by side.
-        let mut cfl_jobs = Vec::new();
-        for case in [CflCase::Elastic, CflCase::Plastic] {
-            for (c, s) in common::all_variants() {
-                cfl_jobs.push((case, c, s));
-            }
-        }
-        let cfl_rows = common::run_parallel(
-            &cfl_jobs,
-            |_| 1.0,
-            |&(case, c, s)| bisect(case, plan.n, plan.steps, c, s),
-        );
-        for r in &cfl_rows {
-            rep.metric(
-                format!(
-                    "max_stable_cfl_{}_{}{}",
-                    variant_key(r.correction),
-                    smoothing_key(r.smoothing),
-                    r.case.suffix()
-                ),
-                r.max_stable,
-            );
-        }
-        let _ = writeln!(
-            md,
-            "## Largest stable Courant number\n\nFree {n}x{n} 2D block, {steps} steps per run. \
-             Elastic: paper-steel-elastic, initial max |v| ~ {v} m/s. Elastic-plastic: \
-             paper-steel (Y = 1.2 GPa), initial max |v| ~ {vp} m/s (the largest plastic strain \
-             reached at the stable cfl is listed). Stable = no guard tripped, max |v| <= \
-             {GROWTH} x initial, energy-budget and momentum drift <= {DRIFT}. Bisection on cfl \
-             in [{CFL_LO}, {CFL_HI}] to {CFL_TOL}; 0 = unstable even at {CFL_LO}.\n",
-            n = plan.n,
-            v = fmt_num(V0),
-            vp = fmt_num(V0_PLASTIC),
-            steps = plan.steps
-        );
-        let rows: Vec<Vec<String>> = cfl_rows
-            .iter()
-            .map(|r| {
-                vec![
-                    r.case.name().to_owned(),
-                    r.correction.name().to_owned(),
-                    smoothing_key(r.smoothing).to_owned(),
-                    fmt_num(r.max_stable),
-                    fmt_num(r.eps_p_at_max),
-                    r.runs.to_string(),
-                    r.first_failure.clone(),
-                ]
-            })
-            .collect();
-        md.push_str(&md_table(
-            &[
-                "case",
-                "correction",
-                "smoothing",
-                "max stable cfl",
-                "max eps_p at it",
-                "runs",
-                "last failure seen",
-            ],
-            &rows,
-        ));
-        let mut t = Table::new(
-            "cfl",
-            &[
-                "case",
-                "correction",
-                "smoothing",
-                "max_stable_cfl",
-                "eps_p_max_at_max_stable",
-                "runs",
-                "last_failure",
-            ],
-        );
-        for r in &cfl_rows {
-            t.push(vec![
-                r.case.name().into(),
-                r.correction.name().into(),
-                smoothing_key(r.smoothing).into(),
-                r.max_stable.into(),
-                r.eps_p_at_max.into(),
-                r.runs.into(),
-                r.first_failure.clone().into(),
-            ]);
-        }
-        rep.table(t);
-
-        // The stiff and extreme cases.
+        let cfl_rows = cfl_part(&plan, &mut rep, &mut md);
         md.push('\n');
         let mut walls = vec![("Courant numbers", t_start.elapsed().as_secs_f64())];
-        type Part = fn(Tier, &mut CheckReport, &mut Vec<String>) -> String;
-        let mut findings = Vec::new();
-        {
-            let min_cfl = cfl_rows
-                .iter()
-                .map(|r| r.max_stable)
-                .fold(f64::INFINITY, f64::min);
-            let plastic_ok = cfl_rows
-                .iter()
-                .filter(|r| r.case == CflCase::Plastic)
-                .filter(|p| {
-                    cfl_rows.iter().any(|e| {
-                        e.case == CflCase::Elastic
-                            && e.correction == p.correction
-                            && e.smoothing == p.smoothing
-                            && p.max_stable >= e.max_stable
-                    })
-                })
-                .count();
-            let get = |case: CflCase, c: Correction| {
-                cfl_rows
-                    .iter()
-                    .find(|r| r.case == case && r.correction == c && r.smoothing == SmoothingModel::Tensor)
-                    .map_or(0.0, |r| r.max_stable)
-            };
-            findings.push(format!(
-                "**Courant number** (tensor smoothing; elastic / elastic-plastic): fpm {} / {}, \
-                 gradient-only {} / {}, none {} / {}; over all {} variant-cases the smallest \
-                 limit is {} ({} x the default 0.3); the elastic-plastic limit is {} the elastic \
-                 one in {} of 6 variants.",
-                fmt_num(get(CflCase::Elastic, Correction::Fpm)),
-                fmt_num(get(CflCase::Plastic, Correction::Fpm)),
-                fmt_num(get(CflCase::Elastic, Correction::GradientOnly)),
-                fmt_num(get(CflCase::Plastic, Correction::GradientOnly)),
-                fmt_num(get(CflCase::Elastic, Correction::None)),
-                fmt_num(get(CflCase::Plastic, Correction::None)),
-                cfl_rows.len(),
-                fmt_num(min_cfl),
-                fmt_num(min_cfl / 0.3),
-                "at or above",
-                plastic_ok,
-            ));
-        }
-        let parts: [(&str, Part); 5] = [
-            ("near-incompressible", incompressible::run),
-            ("stiff-soft contact", contact::run),
-            ("impact speeds", hypervelocity::run),
-            ("tension", tension::run),
-            ("shear", shear::run),
-        ];
-        for (name, part) in parts {
-            let t0 = Instant::now();
-            md.push_str(&part(ctx.tier, &mut rep, &mut findings));
-            walls.push((name, t0.elapsed().as_secs_f64()));
-        }
-
-        // Part 2.
-        let mut deg = Vec::new();
-        for (case, x) in degenerate_sets() {
-            for c in Correction::ALL {
-                deg.push(degenerate_one(case, &x, c, plan.degenerate_steps));
-            }
-        }
-        let deg_fallbacks: usize = deg.iter().map(|d| d.op_fallbacks).sum();
-        let deg_ok = deg.iter().all(DegenerateRow::ok);
-        rep.metric("degenerate_fallbacks_counted", deg_fallbacks as f64);
-        rep.metric(
-            "degenerate_cases_failed",
-            deg.iter().filter(|d| !d.ok()).count() as f64,
-        );
-        let _ = writeln!(
-            md,
-            "\n## Degenerate neighbourhoods\n\nOperator built with `build_from_tensors` \
-             (scalar `G = I/h`), then up to {} solver steps (tensor smoothing, cfl 0.3).\n",
-            plan.degenerate_steps
-        );
-        let rows: Vec<Vec<String>> = deg
-            .iter()
-            .map(|d| {
-                vec![
-                    d.case.to_owned(),
-                    d.correction.name().to_owned(),
-                    d.particles.to_string(),
-                    d.op_fallbacks.to_string(),
-                    d.solver_fallbacks.to_string(),
-                    d.steps.to_string(),
-                    d.error.clone().unwrap_or_else(|| "continued".into()),
-                    if d.ok() { "yes" } else { "**no**" }.to_owned(),
-                ]
-            })
-            .collect();
-        md.push_str(&md_table(
-            &[
-                "case",
-                "correction",
-                "particles",
-                "operator fallbacks",
-                "solver fallback particle-steps",
-                "steps",
-                "outcome",
-                "ok",
-            ],
-            &rows,
-        ));
-        let mut t = Table::new(
-            "degenerate",
-            &[
-                "case",
-                "correction",
-                "particles",
-                "op_fallbacks",
-                "solver_fallbacks",
-                "steps",
-                "error",
-            ],
-        );
-        for d in &deg {
-            t.push(vec![
-                d.case.into(),
-                d.correction.name().into(),
-                d.particles.into(),
-                d.op_fallbacks.into(),
-                d.solver_fallbacks.into(),
-                d.steps.into(),
-                d.error.clone().unwrap_or_default().into(),
-            ]);
-        }
-        rep.table(t);
-
-        // Part 4.
-        let t_bad = Instant::now();
-        let b = bad_inputs::run_bad_inputs();
-        walls.push(("bad inputs", t_bad.elapsed().as_secs_f64()));
-        rep.metric("bad_inputs_tried", b.tried as f64);
-        rep.metric("bad_inputs_tried_parse", b.tried_parse as f64);
-        rep.metric("bad_inputs_tried_build", b.tried_build as f64);
-        rep.metric("bad_inputs_tried_run", b.tried_run as f64);
-        rep.metric("bad_inputs_errors", b.errors as f64);
-        rep.metric("bad_inputs_accepted", b.accepted as f64);
-        rep.metric("bad_inputs_panicked", b.panicked as f64);
-        rep.metric("bad_inputs_hung", b.hung as f64);
-        rep.metric("bad_inputs_errors_unnamed", b.unnamed as f64);
-        let _ = writeln!(
-            md,
-            "\n## Bad inputs\n\n{} inputs (malformed scene texts, and valid scenes with absurd \
-             values), each parsed, built and run for at most {} steps: decided at the parse {}, \
-             at the build {}, run {}. {} errors returned, {} accepted (ran their steps without \
-             an error), {} panics, {} over the {} s wall-time bound, {} errors naming neither \
-             a field, the file nor a step. Full list in `bad_inputs.csv`.\n",
-            b.tried,
-            bad_inputs::RUN_STEPS,
-            b.tried_parse,
-            b.tried_build,
-            b.tried_run,
-            b.errors,
-            b.accepted,
-            b.panicked,
-            b.hung,
-            bad_inputs::WALL_BOUND_S,
-            b.unnamed
-        );
-        let mut t = Table::new("bad_inputs", &["index", "kind", "stage", "outcome", "wall_s"]);
-        for (k, kind, stage, outcome, wall) in &b.rows {
-            t.push(vec![
-                (*k).into(),
-                (*kind).into(),
-                (*stage).into(),
-                outcome.replace('\n', " ").into(),
-                (*wall).into(),
-            ]);
-        }
-        rep.table(t);
-
-        // Part 5.
-        let t_blow = Instant::now();
-        let blow = blowups::run_blowups();
-        walls.push(("blow-ups", t_blow.elapsed().as_secs_f64()));
-        let undetected = blow.iter().filter(|b| !b.ending.detected()).count();
-        rep.metric("blowups_tried", blow.len() as f64);
-        rep.metric("blowups_undetected", undetected as f64);
-        let _ = writeln!(
-            md,
-            "\n## Blow-ups\n\n{} deliberately unstable scenes, each run as `sph-verify scene` \
-             runs it (parse and validation, `build_solver` with the scene's configuration, \
-             `run_schedule` to the end time): each must be rejected at validation or stopped by \
-             a solver guard. {} completed, panicked or ran over {} s (undetected).\n",
-            blow.len(),
-            undetected,
-            blowups::WALL_BOUND_S
-        );
-        let rows: Vec<Vec<String>> = blow
-            .iter()
-            .map(|b| {
-                vec![
-                    format!("{}D", b.dim),
-                    b.what.clone(),
-                    b.steps.to_string(),
-                    fmt_num(b.wall),
-                    b.ending.text().replace('\n', " "),
-                    if b.ending.detected() { "yes" } else { "**no**" }.to_owned(),
-                ]
-            })
-            .collect();
-        md.push_str(&md_table(
-            &["dim", "unstable scene", "steps", "wall (s)", "ending", "detected"],
-            &rows,
-        ));
-        let mut t = Table::new(
-            "blowups",
-            &["dim", "scene", "steps", "wall_s", "ending", "detected"],
-        );
-        for b in &blow {
-            t.push(vec![
-                b.dim.into(),
-                b.what.clone().into(),
-                b.steps.into(),
-                b.wall.into(),
-                b.ending.text().replace('\n', " ").into(),
-                common::flag(b.ending.detected()).into(),
-            ]);
-        }
-        rep.table(t);
-
-        // Part 6.
-        let t_restart = Instant::now();
-        let restarts = restart::run_restart();
-        walls.push(("restart", t_restart.elapsed().as_secs_f64()));
+        let mut findings = vec![cfl_finding(&cfl_rows)];
+        map_parts(ctx.tier, &mut rep, &mut findings, &mut md, &mut walls);
+        let (deg_md, deg_ok) = degenerate::run(plan.degenerate_steps, &mut rep);
+        md.push_str(&deg_md);
+        let b = bad_inputs_part(&mut rep, &mut md, &mut walls);
+        let (blown, undetected) = blowups_part(&mut rep, &mut md, &mut walls);
+        let restarts = restart_part(&mut rep, &mut md, &mut walls);
         let restart_ok = restarts.iter().all(restart::RestartRun::identical);
-        rep.metric("restart_bit_identical", common::flag(restart_ok));
-        let _ = writeln!(
-            md,
-            "\n## Restart\n\nEach scene (tensor smoothing, FPM, bulk viscosity) run to its \
-             end time; the same run checkpointed at the first step past half the end time \
-             (encoded and decoded, the scene's hash checked), restored into a fresh solver and \
-             run to the end. Every bit of the final state (positions, velocities, smoothing \
-             tensors, densities, internal energies, every registered field, time, step, \
-             diagnostics) compared. `restart_bit_identical` is 1 only if every row is \
-             bit-identical.\n"
-        );
-        let rows: Vec<Vec<String>> = restarts
-            .iter()
-            .map(|r| {
-                vec![
-                    r.case.to_owned(),
-                    r.threads.to_string(),
-                    r.steps.to_string(),
-                    r.checkpoint_step.to_string(),
-                    r.checkpoint_bytes.to_string(),
-                    r.words.to_string(),
-                    r.differing.to_string(),
-                    r.error.clone().unwrap_or_else(|| {
-                        if r.identical() {
-                            "bit-identical"
-                        } else {
-                            "**differs**"
-                        }
-                        .into()
-                    }),
-                ]
-            })
-            .collect();
-        md.push_str(&md_table(
-            &[
-                "scene",
-                "threads",
-                "steps",
-                "checkpoint at step",
-                "checkpoint bytes",
-                "64-bit words compared",
-                "differing",
-                "outcome",
-            ],
-            &rows,
-        ));
-        findings.push(format!(
-            "**Blow-ups and restart**: {} of {} deliberately unstable scenes caught with an \
-             error; restarted runs bit-identical to the uninterrupted ones (1 and 2 threads): \
-             {}.",
-            blow.len() - undetected,
-            blow.len(),
-            restart::CASES
-                .iter()
-                .map(|(case, _, _)| {
-                    let ok = restarts
-                        .iter()
-                        .filter(|r| r.case == *case)
-                        .all(restart::RestartRun::identical);
-                    format!("{case} {}", if ok { "yes" } else { "**NO**" })
-                })
-                .collect::<Vec<_>>()
-                .join("; ")
-        ));
+        findings.push(blowups_restart_finding(blown, undetected, &restarts));
+        md.push_str(&walls_section(&walls));
+        md.push_str(NOT_DONE);
+        rep.md(findings_section(&findings) + &md);
 
-        let wall_rows: Vec<Vec<String>> = walls
-            .iter()
-            .map(|(n, t)| vec![(*n).to_owned(), fmt_num(*t)])
-            .collect();
-        let _ = writeln!(
-            md,
-            "\n## Wall time per part\n\nEach part runs its jobs side by side, one thread \
-             each.\n\n{}",
-            md_table(&["part", "wall (s)"], &wall_rows)
+        let map = map_criteria(&rep.metrics);
+        let map_ok = all_required_met(&map);
+        map_section(&mut rep, &map);
+        let pass = b.panicked == 0
+            && b.hung == 0
+            && b.unnamed == 0
+            && deg_ok
+            && undetected == 0
+            && restart_ok
+            && map_ok;
+        let verdict = verdict_text(&rep, &b, deg_ok, (blown, undetected), restart_ok, &cfl_rows, &map);
+        rep.verdict(pass, verdict);
+        Ok(rep)
+    }
+}
+
+/// Part 1, the Courant numbers: the bisections side by side, their metrics, table and section.
+fn cfl_part(plan: &Plan, rep: &mut CheckReport, md: &mut String) -> Vec<CflRow> {
+    let mut cfl_jobs = Vec::new();
+    for case in [CflCase::Elastic, CflCase::Plastic] {
+        for (c, s) in common::all_variants() {
+            cfl_jobs.push((case, c, s));
+        }
+    }
+    let cfl_rows = common::run_parallel(
+        &cfl_jobs,
+        |_| 1.0,
+        |&(case, c, s)| bisect(case, plan.n, plan.steps, c, s),
+    );
+    for r in &cfl_rows {
+        rep.metric(
+            format!(
+                "max_stable_cfl_{}_{}{}",
+                variant_key(r.correction),
+                smoothing_key(r.smoothing),
+                r.case.suffix()
+            ),
+            r.max_stable,
         );
-        let _ = writeln!(
-            md,
-            "\n## Not done\n\n* The bisection assumes stability is monotone in cfl (not \
+    }
+    let _ = writeln!(
+        md,
+        "## Largest stable Courant number\n\nFree {n}x{n} 2D block, {steps} steps per run. \
+         Elastic: paper-steel-elastic, initial max |v| ~ {v} m/s. Elastic-plastic: \
+         paper-steel (Y = 1.2 GPa), initial max |v| ~ {vp} m/s (the largest plastic strain \
+         reached at the stable cfl is listed). Stable = no guard tripped, max |v| <= \
+         {GROWTH} x initial, energy-budget and momentum drift <= {DRIFT}. Bisection on cfl \
+         in [{CFL_LO}, {CFL_HI}] to {CFL_TOL}; 0 = unstable even at {CFL_LO}.\n",
+        n = plan.n,
+        v = fmt_num(V0),
+        vp = fmt_num(V0_PLASTIC),
+        steps = plan.steps
+    );
+    let rows: Vec<Vec<String>> = cfl_rows
+        .iter()
+        .map(|r| {
+            vec![
+                r.case.name().to_owned(),
+                r.correction.name().to_owned(),
+                smoothing_key(r.smoothing).to_owned(),
+                fmt_num(r.max_stable),
+                fmt_num(r.eps_p_at_max),
+                r.runs.to_string(),
+                r.first_failure.clone(),
+            ]
+        })
+        .collect();
+    md.push_str(&md_table(
+        &[
+            "case",
+            "correction",
+            "smoothing",
+            "max stable cfl",
+            "max eps_p at it",
+            "runs",
+            "last failure seen",
+        ],
+        &rows,
+    ));
+    let mut t = Table::new(
+        "cfl",
+        &[
+            "case",
+            "correction",
+            "smoothing",
+            "max_stable_cfl",
+            "eps_p_max_at_max_stable",
+            "runs",
+            "last_failure",
+        ],
+    );
+    for r in &cfl_rows {
+        t.push(vec![
+            r.case.name().into(),
+            r.correction.name().into(),
+            smoothing_key(r.smoothing).into(),
+            r.max_stable.into(),
+            r.eps_p_at_max.into(),
+            r.runs.into(),
+            r.first_failure.clone().into(),
+        ]);
+    }
+    rep.table(t);
+    cfl_rows
+}
+
+/// The finding of part 1: the limits per correction and the smallest over all variants.
+fn cfl_finding(cfl_rows: &[CflRow]) -> String {
+    let min_cfl = cfl_rows
+        .iter()
+        .map(|r| r.max_stable)
+        .fold(f64::INFINITY, f64::min);
+    let plastic_ok = cfl_rows
+        .iter()
+        .filter(|r| r.case == CflCase::Plastic)
+        .filter(|p| {
+            cfl_rows.iter().any(|e| {
+                e.case == CflCase::Elastic
+                    && e.correction == p.correction
+                    && e.smoothing == p.smoothing
+                    && p.max_stable >= e.max_stable
+            })
+        })
+        .count();
+    let get = |case: CflCase, c: Correction| {
+        cfl_rows
+            .iter()
+            .find(|r| r.case == case && r.correction == c && r.smoothing == SmoothingModel::Tensor)
+            .map_or(0.0, |r| r.max_stable)
+    };
+    format!(
+        "**Courant number** (tensor smoothing; elastic / elastic-plastic): fpm {} / {}, \
+         gradient-only {} / {}, none {} / {}; over all {} variant-cases the smallest \
+         limit is {} ({} x the default 0.3); the elastic-plastic limit is {} the elastic \
+         one in {} of 6 variants.",
+        fmt_num(get(CflCase::Elastic, Correction::Fpm)),
+        fmt_num(get(CflCase::Plastic, Correction::Fpm)),
+        fmt_num(get(CflCase::Elastic, Correction::GradientOnly)),
+        fmt_num(get(CflCase::Plastic, Correction::GradientOnly)),
+        fmt_num(get(CflCase::Elastic, Correction::None)),
+        fmt_num(get(CflCase::Plastic, Correction::None)),
+        cfl_rows.len(),
+        fmt_num(min_cfl),
+        fmt_num(min_cfl / 0.3),
+        "at or above",
+        plastic_ok,
+    )
+}
+
+/// The stiff and extreme cases, each part's jobs side by side: their sections into `md`, their
+/// findings and wall times.
+fn map_parts(
+    tier: Tier,
+    rep: &mut CheckReport,
+    findings: &mut Vec<String>,
+    md: &mut String,
+    walls: &mut Vec<(&'static str, f64)>,
+) {
+    type Part = fn(Tier, &mut CheckReport, &mut Vec<String>) -> String;
+    let parts: [(&str, Part); 5] = [
+        ("near-incompressible", incompressible::run),
+        ("stiff-soft contact", contact::run),
+        ("impact speeds", hypervelocity::run),
+        ("tension", tension::run),
+        ("shear", shear::run),
+    ];
+    for (name, part) in parts {
+        let t0 = Instant::now();
+        md.push_str(&part(tier, rep, findings));
+        walls.push((name, t0.elapsed().as_secs_f64()));
+    }
+}
+
+/// Part 4, the bad inputs: their metrics, table and section.
+fn bad_inputs_part(
+    rep: &mut CheckReport,
+    md: &mut String,
+    walls: &mut Vec<(&'static str, f64)>,
+) -> bad_inputs::BadInputs {
+    let t_bad = Instant::now();
+    let b = bad_inputs::run_bad_inputs();
+    walls.push(("bad inputs", t_bad.elapsed().as_secs_f64()));
+    rep.metric("bad_inputs_tried", b.tried as f64);
+    rep.metric("bad_inputs_tried_parse", b.tried_parse as f64);
+    rep.metric("bad_inputs_tried_build", b.tried_build as f64);
+    rep.metric("bad_inputs_tried_run", b.tried_run as f64);
+    rep.metric("bad_inputs_errors", b.errors as f64);
+    rep.metric("bad_inputs_accepted", b.accepted as f64);
+    rep.metric("bad_inputs_panicked", b.panicked as f64);
+    rep.metric("bad_inputs_hung", b.hung as f64);
+    rep.metric("bad_inputs_errors_unnamed", b.unnamed as f64);
+    let _ = writeln!(
+        md,
+        "\n## Bad inputs\n\n{} inputs (malformed scene texts, and valid scenes with absurd \
+         values), each parsed, built and run for at most {} steps: decided at the parse {}, \
+         at the build {}, run {}. {} errors returned, {} accepted (ran their steps without \
+         an error), {} panics, {} over the {} s wall-time bound, {} errors naming neither \
+         a field, the file nor a step. Full list in `bad_inputs.csv`.\n",
+        b.tried,
+        bad_inputs::RUN_STEPS,
+        b.tried_parse,
+        b.tried_build,
+        b.tried_run,
+        b.errors,
+        b.accepted,
+        b.panicked,
+        b.hung,
+        bad_inputs::WALL_BOUND_S,
+        b.unnamed
+    );
+    let mut t = Table::new("bad_inputs", &["index", "kind", "stage", "outcome", "wall_s"]);
+    for (k, kind, stage, outcome, wall) in &b.rows {
+        t.push(vec![
+            (*k).into(),
+            (*kind).into(),
+            (*stage).into(),
+            outcome.replace('\n', " ").into(),
+            (*wall).into(),
+        ]);
+    }
+    rep.table(t);
+    b
+}
+
+/// Part 5, the blow-ups: their metrics, table and section; returns (scenes, undetected).
+fn blowups_part(
+    rep: &mut CheckReport,
+    md: &mut String,
+    walls: &mut Vec<(&'static str, f64)>,
+) -> (usize, usize) {
+    let t_blow = Instant::now();
+    let blow = blowups::run_blowups();
+    walls.push(("blow-ups", t_blow.elapsed().as_secs_f64()));
+    let undetected = blow.iter().filter(|b| !b.ending.detected()).count();
+    rep.metric("blowups_tried", blow.len() as f64);
+    rep.metric("blowups_undetected", undetected as f64);
+    let _ = writeln!(
+        md,
+        "\n## Blow-ups\n\n{} deliberately unstable scenes, each run as `sph-verify scene` \
+         runs it (parse and validation, `build_solver` with the scene's configuration, \
+         `run_schedule` to the end time): each must be rejected at validation or stopped by \
+         a solver guard. {} completed, panicked or ran over {} s (undetected).\n",
+        blow.len(),
+        undetected,
+        blowups::WALL_BOUND_S
+    );
+    let rows: Vec<Vec<String>> = blow
+        .iter()
+        .map(|b| {
+            vec![
+                format!("{}D", b.dim),
+                b.what.clone(),
+                b.steps.to_string(),
+                fmt_num(b.wall),
+                b.ending.text().replace('\n', " "),
+                if b.ending.detected() { "yes" } else { "**no**" }.to_owned(),
+            ]
+        })
+        .collect();
+    md.push_str(&md_table(
+        &["dim", "unstable scene", "steps", "wall (s)", "ending", "detected"],
+        &rows,
+    ));
+    let mut t = Table::new(
+        "blowups",
+        &["dim", "scene", "steps", "wall_s", "ending", "detected"],
+    );
+    for b in &blow {
+        t.push(vec![
+            b.dim.into(),
+            b.what.clone().into(),
+            b.steps.into(),
+            b.wall.into(),
+            b.ending.text().replace('\n', " ").into(),
+            common::flag(b.ending.detected()).into(),
+        ]);
+    }
+    rep.table(t);
+    (blow.len(), undetected)
+}
+
+/// Part 6, the restarts: the metric, table and section; returns the runs.
+fn restart_part(
+    rep: &mut CheckReport,
+    md: &mut String,
+    walls: &mut Vec<(&'static str, f64)>,
+) -> Vec<restart::RestartRun> {
+    let t_restart = Instant::now();
+    let restarts = restart::run_restart();
+    walls.push(("restart", t_restart.elapsed().as_secs_f64()));
+    let restart_ok = restarts.iter().all(restart::RestartRun::identical);
+    rep.metric("restart_bit_identical", common::flag(restart_ok));
+    let _ = writeln!(
+        md,
+        "\n## Restart\n\nEach scene (tensor smoothing, FPM, bulk viscosity) run to its \
+         end time; the same run checkpointed at the first step past half the end time \
+         (encoded and decoded, the scene's hash checked), restored into a fresh solver and \
+         run to the end. Every bit of the final state (positions, velocities, smoothing \
+         tensors, densities, internal energies, every registered field, time, step, \
+         diagnostics) compared. `restart_bit_identical` is 1 only if every row is \
+         bit-identical.\n"
+    );
+    let rows: Vec<Vec<String>> = restarts
+        .iter()
+        .map(|r| {
+            vec![
+                r.case.to_owned(),
+                r.threads.to_string(),
+                r.steps.to_string(),
+                r.checkpoint_step.to_string(),
+                r.checkpoint_bytes.to_string(),
+                r.words.to_string(),
+                r.differing.to_string(),
+                r.error.clone().unwrap_or_else(|| {
+                    if r.identical() {
+                        "bit-identical"
+                    } else {
+                        "**differs**"
+                    }
+                    .into()
+                }),
+            ]
+        })
+        .collect();
+    md.push_str(&md_table(
+        &[
+            "scene",
+            "threads",
+            "steps",
+            "checkpoint at step",
+            "checkpoint bytes",
+            "64-bit words compared",
+            "differing",
+            "outcome",
+        ],
+        &rows,
+    ));
+    restarts
+}
+
+/// The finding of parts 5 and 6 (`blown` scenes, `undetected` of them).
+fn blowups_restart_finding(blown: usize, undetected: usize, restarts: &[restart::RestartRun]) -> String {
+    format!(
+        "**Blow-ups and restart**: {} of {} deliberately unstable scenes caught with an \
+     error; restarted runs bit-identical to the uninterrupted ones (1 and 2 threads): \
+     {}.",
+        blown - undetected,
+        blown,
+        restart::CASES
+            .iter()
+            .map(|(case, _, _)| {
+                let ok = restarts
+                    .iter()
+                    .filter(|r| r.case == *case)
+                    .all(restart::RestartRun::identical);
+                format!("{case} {}", if ok { "yes" } else { "**NO**" })
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    )
+}
+
+/// The wall time of each part.
+fn walls_section(walls: &[(&str, f64)]) -> String {
+    let mut md = String::new();
+    let wall_rows: Vec<Vec<String>> = walls
+        .iter()
+        .map(|(n, t)| vec![(*n).to_owned(), fmt_num(*t)])
+        .collect();
+    let _ = writeln!(
+        &mut md,
+        "\n## Wall time per part\n\nEach part runs its jobs side by side, one thread \
+         each.\n\n{}",
+        md_table(&["part", "wall (s)"], &wall_rows)
+    );
+    md
+}
+
+/// What the check does not cover.
+const NOT_DONE: &str = "\n## Not done\n\n* The bisection assumes stability is monotone in cfl (not \
              verified).\n* The degenerate cases run in 2D only, without viscosity or contact.\n\
              * The impact-speed runs use the linear EOS of paper-steel: at km/s speeds they \
              probe the numerics, not a steel's shock response (no Mie-Grueneisen runs here).\n\
@@ -802,77 +711,82 @@ impl Check for Stability {
              reference spacing and modulus (conservative in the positions, so the physical \
              energy would be conserved to O(dt^2)); the fragment and clustering metrics of \
              `sph_core::metrics::impact_metrics` as functions of their own (the tension part \
-             calls the impact metrics with a dummy geometry)."
-        );
-        let mut top = String::from(
-            "## Findings\n\nWhat fails and what holds, from the tables below (a variant that does \
-             not survive a case is a finding of this map, not hidden):\n\n",
-        );
-        for f in &findings {
-            let _ = writeln!(top, "* {f}");
-        }
-        top.push('\n');
-        rep.md(top + &md);
+             calls the impact metrics with a dummy geometry).\n";
 
-        let map = map_criteria(&rep.metrics);
-        let map_ok = all_required_met(&map);
-        for c in &map {
-            if let Some(v) = c.value {
-                rep.metric(c.name.clone(), v);
-            }
-        }
-        rep.md(format!(
-            "\n## Required outcomes of the stability map\n\nThe method under test is fpm with \
-             tensor smoothing.\n\n{}",
-            criteria_table(&map)
-        ));
-        let pass = b.panicked == 0
-            && b.hung == 0
-            && b.unnamed == 0
-            && deg_ok
-            && undetected == 0
-            && restart_ok
-            && map_ok;
-        let fpm_tensor = cfl_rows
-            .iter()
-            .find(|r| r.correction == Correction::Fpm && r.smoothing == SmoothingModel::Tensor)
-            .map_or(0.0, |r| r.max_stable);
-        let metric = |k: &str| rep.metrics.get(k).copied().unwrap_or(-1.0);
-        let survived_word = |x: f64| if x == 1.0 { "survived" } else { "FAILED" };
-        let lost = map
-            .iter()
-            .find(|c| c.name == "map_method_runs_lost")
-            .and_then(|c| c.value)
-            .unwrap_or(f64::NAN);
-        let verdict = format!(
-            "{} bad inputs, {} panics, {} hung; degenerate cases {}; blow-ups undetected {} of \
-                 {}; restart {}; fpm/tensor map runs lost {} (required 0); max stable cfl fpm/tensor {} \
-                 (elastic-plastic {}); impact runs not surviving: {} of {} (6 km/s fpm/tensor: \
-                 blocks {}, disk {}); rings fpm/tensor fragments {} ({} with hourglass control)",
-            b.tried,
-            b.panicked,
-            b.hung,
-            if deg_ok { "all handled" } else { "NOT all handled" },
-            undetected,
-            blow.len(),
-            if restart_ok {
-                "bit-identical"
-            } else {
-                "NOT bit-identical"
-            },
-            fmt_num(lost),
-            fmt_num(fpm_tensor),
-            fmt_num(metric("max_stable_cfl_fpm_tensor_plastic")),
-            metric("impact_runs_failed"),
-            metric("impact_runs"),
-            survived_word(metric("v6000_survived_fpm_tensor")),
-            survived_word(metric("disk_v6000_survived_fpm_tensor")),
-            metric("rings_fragments_fpm_tensor"),
-            metric("rings_fragments_fpm_tensor_hg"),
-        );
-        rep.verdict(pass, verdict);
-        Ok(rep)
+/// The findings, first in the report.
+fn findings_section(findings: &[String]) -> String {
+    let mut top = String::from(
+        "## Findings\n\nWhat fails and what holds, from the tables below (a variant that does \
+         not survive a case is a finding of this map, not hidden):\n\n",
+    );
+    for f in findings {
+        let _ = writeln!(top, "* {f}");
     }
+    top.push('\n');
+    top
+}
+
+/// The required outcomes of the map: their metrics and section.
+fn map_section(rep: &mut CheckReport, map: &[Criterion]) {
+    for c in map {
+        if let Some(v) = c.value {
+            rep.metric(c.name.clone(), v);
+        }
+    }
+    rep.md(format!(
+        "\n## Required outcomes of the stability map\n\nThe method under test is fpm with \
+         tensor smoothing.\n\n{}",
+        criteria_table(map)
+    ));
+}
+
+/// The verdict line.
+fn verdict_text(
+    rep: &CheckReport,
+    b: &bad_inputs::BadInputs,
+    deg_ok: bool,
+    (blown, undetected): (usize, usize),
+    restart_ok: bool,
+    cfl_rows: &[CflRow],
+    map: &[Criterion],
+) -> String {
+    let fpm_tensor = cfl_rows
+        .iter()
+        .find(|r| r.correction == Correction::Fpm && r.smoothing == SmoothingModel::Tensor)
+        .map_or(0.0, |r| r.max_stable);
+    let metric = |k: &str| rep.metrics.get(k).copied().unwrap_or(-1.0);
+    let survived_word = |x: f64| if x == 1.0 { "survived" } else { "FAILED" };
+    let lost = map
+        .iter()
+        .find(|c| c.name == "map_method_runs_lost")
+        .and_then(|c| c.value)
+        .unwrap_or(f64::NAN);
+    format!(
+        "{} bad inputs, {} panics, {} hung; degenerate cases {}; blow-ups undetected {} of \
+             {}; restart {}; fpm/tensor map runs lost {} (required 0); max stable cfl fpm/tensor {} \
+             (elastic-plastic {}); impact runs not surviving: {} of {} (6 km/s fpm/tensor: \
+             blocks {}, disk {}); rings fpm/tensor fragments {} ({} with hourglass control)",
+        b.tried,
+        b.panicked,
+        b.hung,
+        if deg_ok { "all handled" } else { "NOT all handled" },
+        undetected,
+        blown,
+        if restart_ok {
+            "bit-identical"
+        } else {
+            "NOT bit-identical"
+        },
+        fmt_num(lost),
+        fmt_num(fpm_tensor),
+        fmt_num(metric("max_stable_cfl_fpm_tensor_plastic")),
+        metric("impact_runs_failed"),
+        metric("impact_runs"),
+        survived_word(metric("v6000_survived_fpm_tensor")),
+        survived_word(metric("disk_v6000_survived_fpm_tensor")),
+        metric("rings_fragments_fpm_tensor"),
+        metric("rings_fragments_fpm_tensor_hg"),
+    )
 }
 
 /// The required outcomes of the stability map for the method under test (fpm, tensor), from
