@@ -61,19 +61,25 @@ pub enum Shape {
         /// Upper corner (`max_k > min_k` on every axis).
         max: Vec<f64>,
     },
-    /// Disk `|x - centre| < radius` (2D only).
+    /// Disk `|x - centre| < radius` (2D only), with the hole `|x - centre| <= inner_radius`
+    /// if `inner_radius > 0` (an annulus).
     Disk {
         /// Centre.
         centre: Vec<f64>,
         /// Radius (> 0).
         radius: f64,
+        /// Radius of the hole (`0 <= inner_radius < radius`; 0 = none).
+        inner_radius: f64,
     },
-    /// Ball `|x - centre| < radius`: a sphere in 3D, a disk in 2D (not 1D: use a box).
+    /// Ball `|x - centre| < radius`: a sphere in 3D, a disk in 2D (not 1D: use a box), with
+    /// the hole `|x - centre| <= inner_radius` if `inner_radius > 0` (a shell).
     Sphere {
         /// Centre.
         centre: Vec<f64>,
         /// Radius (> 0).
         radius: f64,
+        /// Radius of the hole (`0 <= inner_radius < radius`; 0 = none).
+        inner_radius: f64,
     },
     /// Finite circular cylinder (3D only): the points whose axial coordinate
     /// `t = (x - centre) . a` (with `a = axis / |axis|`) satisfies `|t| < length / 2` and whose
@@ -131,6 +137,18 @@ fn check_positive(field: &'static str, v: f64) -> Result<(), ShapeError> {
     }
 }
 
+/// `0 <= inner_radius < radius` (the field `inner_radius`).
+fn check_inner_radius(inner_radius: f64, radius: f64) -> Result<(), ShapeError> {
+    if inner_radius.is_finite() && inner_radius >= 0.0 && inner_radius < radius {
+        Ok(())
+    } else {
+        Err(shape_err(
+            "inner_radius",
+            format!("must satisfy 0 <= inner_radius < radius = {radius}, got {inner_radius}"),
+        ))
+    }
+}
+
 fn norm(v: &[f64]) -> f64 {
     v.iter().map(|c| c * c).sum::<f64>().sqrt()
 }
@@ -164,7 +182,11 @@ impl Shape {
                 }
                 Ok(())
             }
-            Shape::Disk { centre, radius } => {
+            Shape::Disk {
+                centre,
+                radius,
+                inner_radius,
+            } => {
                 if dim != 2 {
                     return Err(shape_err(
                         "type",
@@ -179,9 +201,14 @@ impl Shape {
                     ));
                 }
                 check_vector("centre", centre, dim)?;
-                check_positive("radius", *radius)
+                check_positive("radius", *radius)?;
+                check_inner_radius(*inner_radius, *radius)
             }
-            Shape::Sphere { centre, radius } => {
+            Shape::Sphere {
+                centre,
+                radius,
+                inner_radius,
+            } => {
                 if dim == 1 {
                     return Err(shape_err(
                         "type",
@@ -189,7 +216,8 @@ impl Shape {
                     ));
                 }
                 check_vector("centre", centre, dim)?;
-                check_positive("radius", *radius)
+                check_positive("radius", *radius)?;
+                check_inner_radius(*inner_radius, *radius)
             }
             Shape::Cylinder {
                 centre,
@@ -230,9 +258,20 @@ impl Shape {
     pub fn contains(&self, p: &[f64], tol: f64) -> bool {
         match self {
             Shape::Box { min, max } => (0..min.len()).all(|k| p[k] > min[k] + tol && p[k] < max[k] - tol),
-            Shape::Disk { centre, radius } | Shape::Sphere { centre, radius } => {
+            Shape::Disk {
+                centre,
+                radius,
+                inner_radius,
+            }
+            | Shape::Sphere {
+                centre,
+                radius,
+                inner_radius,
+            } => {
                 let r2: f64 = (0..centre.len()).map(|k| (p[k] - centre[k]).powi(2)).sum();
-                r2.sqrt() < radius - tol
+                let r = r2.sqrt();
+                // Without a hole the centre is inside (no inner test at all).
+                r < radius - tol && (*inner_radius == 0.0 || r > inner_radius + tol)
             }
             Shape::Cylinder {
                 centre,
@@ -263,7 +302,7 @@ impl Shape {
                 lo[..min.len()].copy_from_slice(min);
                 hi[..max.len()].copy_from_slice(max);
             }
-            Shape::Disk { centre, radius } | Shape::Sphere { centre, radius } => {
+            Shape::Disk { centre, radius, .. } | Shape::Sphere { centre, radius, .. } => {
                 for k in 0..centre.len() {
                     lo[k] = centre[k] - radius;
                     hi[k] = centre[k] + radius;
@@ -292,10 +331,15 @@ impl Shape {
         use std::f64::consts::PI;
         match self {
             Shape::Box { min, max } => (0..dim).map(|k| max[k] - min[k]).product(),
-            Shape::Disk { radius, .. } => PI * radius * radius,
-            Shape::Sphere { radius, .. } => match dim {
-                2 => PI * radius * radius,
-                _ => 4.0 / 3.0 * PI * radius.powi(3),
+            // The hole's term is exactly 0 without one.
+            Shape::Disk {
+                radius, inner_radius, ..
+            } => PI * radius * radius - PI * inner_radius * inner_radius,
+            Shape::Sphere {
+                radius, inner_radius, ..
+            } => match dim {
+                2 => PI * radius * radius - PI * inner_radius * inner_radius,
+                _ => 4.0 / 3.0 * PI * radius.powi(3) - 4.0 / 3.0 * PI * inner_radius.powi(3),
             },
             Shape::Cylinder { radius, length, .. } => PI * radius * radius * length,
         }
@@ -316,11 +360,22 @@ impl Shape {
                 let (r0, r1) = (min[0].max(0.0), max[0].max(0.0));
                 Some(0.5 * (r1 * r1 - r0 * r0) * (max[1] - min[1]))
             }
-            Shape::Disk { centre, radius } | Shape::Sphere { centre, radius } => {
+            Shape::Disk {
+                centre,
+                radius,
+                inner_radius: ri,
+            }
+            | Shape::Sphere {
+                centre,
+                radius,
+                inner_radius: ri,
+            } => {
                 if centre[0] == 0.0 {
-                    Some(2.0 / 3.0 * radius.powi(3))
+                    // A ball, less the ball of the hole (a spherical shell).
+                    Some(2.0 / 3.0 * radius.powi(3) - 2.0 / 3.0 * ri.powi(3))
                 } else if centre[0] >= *radius {
-                    Some(PI * radius * radius * centre[0])
+                    // Pappus: the annulus' area times its centroid's radius.
+                    Some((PI * radius * radius - PI * ri * ri) * centre[0])
                 } else {
                     None
                 }
@@ -707,6 +762,7 @@ mod tests {
                 let shape = Shape::Disk {
                     centre: c.to_vec(),
                     radius: r,
+                    inner_radius: 0.0,
                 };
                 let pts = fill(lattice, 2, dx, std::slice::from_ref(&shape)).unwrap();
                 let d = lattice.cell_circumradius(2, dx);
@@ -727,12 +783,53 @@ mod tests {
             let shape = Shape::Sphere {
                 centre: vec![0.1, 0.0, -0.2],
                 radius: r,
+                inner_radius: 0.0,
             };
             let pts = fill(lattice, 3, dx, std::slice::from_ref(&shape)).unwrap();
             let d = lattice.cell_circumradius(3, dx);
             let bound = 4.0 / 3.0 * PI * ((r + d).powi(3) - (r - d).powi(3));
             let err = (pts.len() as f64 * lattice.volume_per_point(3, dx) - shape.measure(3)).abs();
             assert!(err <= bound, "{lattice:?} sphere: err {err} bound {bound}");
+        }
+    }
+
+    /// An annulus fills the disk's points outside its hole; its measure (and in RZ, by
+    /// Pappus, its volume per radian) is the disk's less the hole's; `inner_radius` outside
+    /// `[0, radius)` is rejected naming the field.
+    #[test]
+    fn annulus_fill_volume_and_check() {
+        let dx = 1.0;
+        let (ro, ri) = (12.0, 7.5);
+        let disk = |inner_radius: f64| Shape::Disk {
+            centre: vec![20.0, 0.0],
+            radius: ro,
+            inner_radius,
+        };
+        let ring = disk(ri);
+        ring.check(2).unwrap();
+        let whole = fill(Lattice::Square, 2, dx, &[disk(0.0)]).unwrap();
+        let pts = fill(Lattice::Square, 2, dx, std::slice::from_ref(&ring)).unwrap();
+        let hole: Vec<_> = whole
+            .iter()
+            .filter(|p| ((p[0] - 20.0).powi(2) + p[1].powi(2)).sqrt() <= ri + 1e-9 * dx)
+            .collect();
+        assert_eq!(pts.len() + hole.len(), whole.len());
+        let exact = PI * (ro * ro - ri * ri);
+        assert!((ring.measure(2) - exact).abs() < 1e-12 * exact);
+        let err = (pts.len() as f64 - exact).abs();
+        let d = Lattice::Square.cell_circumradius(2, dx);
+        assert!(err <= 2.0 * PI * (ro + ri) * d, "err {err}");
+        assert!((ring.measure_rz().unwrap() - exact * 20.0).abs() < 1e-12 * exact * 20.0);
+        let shell = Shape::Sphere {
+            centre: vec![0.0; 3],
+            radius: ro,
+            inner_radius: ri,
+        };
+        let v = 4.0 / 3.0 * PI * (ro.powi(3) - ri.powi(3));
+        assert!((shell.measure(3) - v).abs() < 1e-12 * v);
+        for bad in [-1.0, ro, 13.0, f64::NAN] {
+            let e = disk(bad).check(2).unwrap_err();
+            assert_eq!(e.field, "inner_radius", "{bad}: {e:?}");
         }
     }
 
@@ -835,6 +932,7 @@ mod tests {
                 Shape::Disk {
                     centre: vec![0.0, 0.0],
                     radius: 0.0,
+                    inner_radius: 0.0,
                 },
                 2,
                 "radius",
@@ -843,6 +941,7 @@ mod tests {
                 Shape::Disk {
                     centre: vec![0.0, 0.0, 0.0],
                     radius: 1.0,
+                    inner_radius: 0.0,
                 },
                 3,
                 "type",
@@ -851,6 +950,7 @@ mod tests {
                 Shape::Sphere {
                     centre: vec![0.0],
                     radius: 1.0,
+                    inner_radius: 0.0,
                 },
                 1,
                 "type",
@@ -859,6 +959,7 @@ mod tests {
                 Shape::Sphere {
                     centre: vec![f64::NAN, 0.0],
                     radius: 1.0,
+                    inner_radius: 0.0,
                 },
                 2,
                 "centre",

@@ -1,4 +1,4 @@
-//! Scenes of boxes (and disks) built in code: how the checks that run a solver on lattice
+//! Scenes of boxes (and disks and annuli) built in code: how the checks that run a solver on lattice
 //! blocks get it. A [`BoxScene`] becomes scene text (the same reader and validation as a case
 //! file), its materials and the run's settings are then set on the [`Scene`] value, and the
 //! solver comes from [`sph_core::run::build_solver`]: one lattice builder for every check.
@@ -14,7 +14,7 @@ use sph_core::SmoothingModel;
 pub struct BoxBody {
     /// Body name.
     pub name: String,
-    /// Its shape: a box, or a disk in 2D.
+    /// Its shape: a box, or a disk (or annulus) in 2D.
     pub shape: Shape,
     /// Index of its material.
     pub material: usize,
@@ -36,9 +36,19 @@ impl BoxBody {
     /// The body `name` in the disk of `centre` and `radius` (2D) of material 0, moving at
     /// `velocity`.
     pub fn disk(name: &str, centre: Vec<f64>, radius: f64, velocity: Vec<f64>) -> Self {
+        Self::annulus(name, centre, 0.0, radius, velocity)
+    }
+
+    /// The body `name` in the annulus `inner < |x - centre| < radius` (2D; `inner = 0`: the
+    /// disk) of material 0, moving at `velocity`.
+    pub fn annulus(name: &str, centre: Vec<f64>, inner: f64, radius: f64, velocity: Vec<f64>) -> Self {
         Self {
             name: name.to_owned(),
-            shape: Shape::Disk { centre, radius },
+            shape: Shape::Disk {
+                centre,
+                radius,
+                inner_radius: inner,
+            },
             material: 0,
             velocity,
         }
@@ -101,9 +111,14 @@ impl BoxScene {
                 Shape::Box { min, max } => {
                     format!("type = \"box\", min = {}, max = {}", toml_vec(min), toml_vec(max))
                 }
-                Shape::Disk { centre, radius } => {
+                Shape::Disk {
+                    centre,
+                    radius,
+                    inner_radius,
+                } => {
                     format!(
-                        "type = \"disk\", centre = {}, radius = {radius:e}",
+                        "type = \"disk\", centre = {}, radius = {radius:e}, \
+                         inner_radius = {inner_radius:e}",
                         toml_vec(centre)
                     )
                 }

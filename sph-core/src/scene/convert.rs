@@ -27,25 +27,32 @@ impl Ctx<'_> {
     }
 
     fn shape(&self, raw: RawShape, path: &str) -> Result<Shape, SceneError> {
-        let given: [(&str, bool); 6] = [
+        let given: [(&str, bool); 7] = [
             ("min", raw.min.is_some()),
             ("max", raw.max.is_some()),
             ("centre", raw.centre.is_some()),
             ("radius", raw.radius.is_some()),
+            ("inner_radius", raw.inner_radius.is_some()),
             ("axis", raw.axis.is_some()),
             ("length", raw.length.is_some()),
         ];
-        let (name, takes): (&str, &[&str]) = match raw.kind {
-            ShapeKind::Box => ("box", &["min", "max"]),
-            ShapeKind::Disk => ("disk", &["centre", "radius"]),
-            ShapeKind::Sphere => ("sphere", &["centre", "radius"]),
-            ShapeKind::Cylinder => ("cylinder", &["centre", "axis", "radius", "length"]),
+        // The required fields, then the optional ones.
+        let (name, takes, optional): (&str, &[&str], &[&str]) = match raw.kind {
+            ShapeKind::Box => ("box", &["min", "max"], &[]),
+            ShapeKind::Disk => ("disk", &["centre", "radius"], &["inner_radius"]),
+            ShapeKind::Sphere => ("sphere", &["centre", "radius"], &["inner_radius"]),
+            ShapeKind::Cylinder => ("cylinder", &["centre", "axis", "radius", "length"], &[]),
         };
         for (field, present) in given {
-            if present && !takes.contains(&field) {
+            if present && !takes.contains(&field) && !optional.contains(&field) {
+                let all: Vec<String> = takes
+                    .iter()
+                    .map(|f| (*f).to_owned())
+                    .chain(optional.iter().map(|f| format!("optionally {f}")))
+                    .collect();
                 return Err(self.err(
                     format!("{path}.{field}"),
-                    format!("not a field of a {name} (a {name} takes {})", takes.join(", ")),
+                    format!("not a field of a {name} (a {name} takes {})", all.join(", ")),
                 ));
             }
         }
@@ -67,10 +74,12 @@ impl Ctx<'_> {
             ShapeKind::Disk => Shape::Disk {
                 centre: v(raw.centre),
                 radius: s(raw.radius),
+                inner_radius: raw.inner_radius.unwrap_or(0.0),
             },
             ShapeKind::Sphere => Shape::Sphere {
                 centre: v(raw.centre),
                 radius: s(raw.radius),
+                inner_radius: raw.inner_radius.unwrap_or(0.0),
             },
             ShapeKind::Cylinder => {
                 let mut axis = v(raw.axis);

@@ -139,6 +139,7 @@ pub(super) struct RawShape {
     pub(super) max: Option<Vec<f64>>,
     pub(super) centre: Option<Vec<f64>>,
     pub(super) radius: Option<f64>,
+    pub(super) inner_radius: Option<f64>,
     pub(super) axis: Option<Vec<f64>>,
     pub(super) length: Option<f64>,
 }

@@ -573,6 +573,24 @@ mod tests {
             ),
             (
                 "type = \"box\", min = [-2.0, 0.0], max = [2.0, 8.0]",
+                "type = \"disk\", centre = [0.0, 4.0], radius = 2.0, inner_radius = 2.0",
+                "bodies[1].shapes[0].inner_radius",
+                "0 <= inner_radius < radius",
+            ),
+            (
+                "type = \"box\", min = [-2.0, 0.0], max = [2.0, 8.0]",
+                "type = \"disk\", centre = [0.0, 4.0], radius = 2.0, inner_radius = -0.5",
+                "bodies[1].shapes[0].inner_radius",
+                "0 <= inner_radius < radius",
+            ),
+            (
+                "type = \"box\", min = [-2.0, 0.0], max = [2.0, 8.0]",
+                "type = \"box\", min = [-2.0, 0.0], max = [2.0, 8.0], inner_radius = 1.0",
+                "bodies[1].shapes[0].inner_radius",
+                "not a field of a box",
+            ),
+            (
+                "type = \"box\", min = [-2.0, 0.0], max = [2.0, 8.0]",
                 "type = \"box\", min = [-2.0, 0.0], max = [2.0, 0.0]",
                 "bodies[1].shapes[0].max",
                 "must exceed",

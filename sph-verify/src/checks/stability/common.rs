@@ -141,38 +141,6 @@ pub fn set_velocity(init: &mut InitialState<2>, body: u32, v: impl Fn(&Vect<2>) 
     }
 }
 
-/// Push the square-lattice points (spacing `dx`, lattice anchored at `centre - r_out`, cell
-/// centres) strictly inside the annulus `r_in < |x - centre| < r_out` with velocity `v`. Only
-/// the rings of the tension part use it: a scene has no shape with a hole (its bodies are
-/// unions of shapes).
-#[allow(clippy::too_many_arguments)]
-pub fn push_annulus(
-    p: &mut Particles<2>,
-    centre: [f64; 2],
-    r_in: f64,
-    r_out: f64,
-    dx: f64,
-    mat: &Material,
-    mat_id: u32,
-    body: u32,
-    v: Vect<2>,
-) {
-    let n = (2.0 * r_out / dx).ceil() as usize;
-    let tol = 1e-9 * dx;
-    for j in 0..n {
-        for i in 0..n {
-            let x = Vect::<2>::new(
-                centre[0] - r_out + (i as f64 + 0.5) * dx,
-                centre[1] - r_out + (j as f64 + 0.5) * dx,
-            );
-            let r = ((x[0] - centre[0]).powi(2) + (x[1] - centre[1]).powi(2)).sqrt();
-            if r < r_out - tol && r > r_in + tol {
-                p.push(x, v, mat.rho0 * dx * dx, mat.rho0, ETA * dx, body, mat_id);
-            }
-        }
-    }
-}
-
 /// What one run reached: its end and the extreme values seen after every step.
 #[derive(Clone, Debug, Default)]
 pub struct RunStats {

@@ -699,14 +699,13 @@ const NOT_DONE: &str = "\n## Not done\n\n* The bisection assumes stability is mo
              probe the numerics, not a steel's shock response (no Mie-Grueneisen runs here).\n\
              * The rings run in separable contact only (continuum coupling would glue them), \
              with an initial gap of one spacing; their rebound is not compared with the \
-             paper's figures.\n* The rings are built in the check (an annulus is not a scene \
-             primitive), so there is no case file for them.\n* The shear runs have no \
+             paper's figures.\n* The rings are scenes built in code (two disks with \
+             `inner_radius`); there is no case file for them.\n* The shear runs have no \
              Lees-Edwards boundary: the flow is driven by prescribed rows, and plastic \
              localisation near them is part of what is measured.\n* Only the 6 km/s disk is \
              a case file (`cases/hypervelocity-disk-6000-2d.toml`); the bar's linear initial \
-             velocity field and the rings' annuli are not expressible in a scene.\n\
-             * Core changes that would make this cleaner: an `annulus` shape (or shape \
-             subtraction) in `sph_core::geometry`; a linear initial velocity field \
+             velocity field is not expressible in a scene.\n\
+             * Core changes that would make this cleaner: a linear initial velocity field \
              (`v = v0 + A x`) for scene bodies; a separable-contact penalty built on the \
              reference spacing and modulus (conservative in the positions, so the physical \
              energy would be conserved to O(dt^2)); the fragment and clustering metrics of \

@@ -24,8 +24,9 @@ use std::fmt::Write as _;
 use crate::impact_metrics::{impact_metrics, ImpactGeometry};
 use sph_core::material;
 use sph_core::operator::Correction;
-use sph_core::solver::{ContactMode, Solver, State};
-use sph_core::{smoothing, Domain, Particles, SmoothingModel, Vect};
+use sph_core::run::build_solver;
+use sph_core::solver::{ContactMode, Solver};
+use sph_core::{smoothing, SmoothingModel, Vect};
 
 use super::common::{self, corr_key, smooth_key, RunStats};
 use crate::box_scene::BoxBody;
@@ -162,8 +163,8 @@ fn sample(s: &Solver<2>, dx: f64, n0: &[usize], interior: &[bool], w: &mut Worst
     w.final_fragments = m.fragments;
 }
 
-/// The solver of a run, with its lattice spacing and end time. The bar is a scene; the rings
-/// are built here (a ring is a disk with a hole, which no scene shape is).
+/// The solver of a run, with its lattice spacing and end time, from its scene: the bar a box,
+/// the rings two annuli (disks with `inner_radius`).
 fn setup(
     plan: &Plan,
     case: Case,
@@ -203,40 +204,24 @@ fn setup(
             Ok((solver, BAR_DX, t_end))
         }
         Case::Rings => {
-            let mut p = Particles::<2>::new();
             let mat = common::elastic_material("rubber-gms2001", RING_RHO, RING_E, RING_NU);
             let k = mat.eos.reference_bulk_modulus(RING_RHO);
             let v = RING_MACH * (k / RING_RHO).sqrt();
             let dx = (R_OUT - R_IN) / plan.ring_across as f64;
             let xc = R_OUT + dx;
-            common::push_annulus(
-                &mut p,
-                [-xc, 0.0],
-                R_IN,
-                R_OUT,
-                dx,
-                &mat,
-                0,
-                0,
-                Vect::<2>::new(v, 0.0),
-            );
-            common::push_annulus(
-                &mut p,
-                [xc, 0.0],
-                R_IN,
-                R_OUT,
-                dx,
-                &mat,
-                0,
-                1,
-                Vect::<2>::new(-v, 0.0),
-            );
-            let n = p.len();
+            let rings = vec![
+                BoxBody::annulus("left", vec![-xc, 0.0], R_IN, R_OUT, vec![v, 0.0]),
+                BoxBody::annulus("right", vec![xc, 0.0], R_IN, R_OUT, vec![-v, 0.0]),
+            ];
+            let mut scene = common::scene("tension-rings", dx, vec![mat], rings)?;
+            scene.discretisation.correction = c;
+            scene.hourglass = hg;
+            scene.contact = ContactMode::Separable;
+            scene.validate().map_err(|e| e.to_string())?;
             let mut cfg = common::config(c, s, 0.3);
             cfg.contact = ContactMode::Separable;
             cfg.hourglass = hg;
-            let mut solver = Solver::new(State::new(p, vec![None; n]), vec![mat], Domain::open(), cfg)
-                .map_err(|e| e.to_string())?;
+            let (mut solver, _) = build_solver::<2>(&scene, cfg).map_err(|e| e.to_string())?;
             solver.discard_last_good();
             Ok((solver, dx, plan.ring_t_end))
         }
@@ -305,9 +290,11 @@ fn run_one(plan: &Plan, case: Case, c: Correction, s: SmoothingModel, hg: Option
     out
 }
 
-/// Run the tension part; returns its Markdown section.
-pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> String {
-    let plan = plan(tier);
+/// One run of the part: case, correction, smoothing, hourglass coefficient.
+type Job = (Case, Correction, SmoothingModel, Option<f64>);
+
+/// Every variant of both cases, with and without hourglass control.
+fn jobs() -> Vec<Job> {
     let mut jobs = Vec::new();
     for case in [Case::Bar, Case::Rings] {
         for c in [Correction::Fpm, Correction::None] {
@@ -318,11 +305,11 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
             }
         }
     }
-    let outs = common::run_parallel(
-        &jobs,
-        |j| if j.0 == Case::Rings { 2.0 } else { 1.0 },
-        |&(case, c, s, hg)| run_one(&plan, case, c, s, hg),
-    );
+    jobs
+}
+
+/// The section's opening paragraph: the cases and their parameters.
+fn intro(plan: &Plan) -> String {
     let ring_k = RING_E / (3.0 * (1.0 - 2.0 * RING_NU));
     let c0 = (ring_k / RING_RHO).sqrt();
     let mut md = String::new();
@@ -344,6 +331,11 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         plan.ring_across,
         plan.ring_t_end * 1e6
     );
+    md
+}
+
+/// The runs' metrics and CSV table into `rep`; returns the rows of the Markdown table.
+fn record(rep: &mut CheckReport, jobs: &[Job], outs: &[Outcome]) -> Vec<Vec<String>> {
     let mut t = Table::new(
         "tension",
         &[
@@ -367,7 +359,7 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         ],
     );
     let mut rows = Vec::new();
-    for (&(case, c, s, hg), o) in jobs.iter().zip(&outs) {
+    for (&(case, c, s, hg), o) in jobs.iter().zip(outs) {
         let suffix = if hg.is_some() { "_hg" } else { "" };
         let key = format!("{}_{{}}_{}_{}{suffix}", case.name(), corr_key(c), smooth_key(s));
         let w = &o.worst;
@@ -416,55 +408,62 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         ]);
     }
     rep.table(t);
-    for case in [Case::Bar, Case::Rings] {
-        let describe = |with_hg: bool| -> Vec<String> {
-            jobs.iter()
-                .zip(&outs)
-                .filter(|(j, o)| {
-                    j.0 == case
-                        && j.3.is_some() == with_hg
-                        && (!o.st.survived() || o.worst.fragments > case.intact_fragments())
-                })
-                .map(|(&(_, c, s, _), o)| {
-                    let what = if o.st.survived() {
-                        format!("{} fragments", o.worst.fragments)
-                    } else {
-                        format!("stopped: {}", o.st.outcome())
-                    };
-                    format!("{} / {} ({what})", c.name(), smooth_key(s))
-                })
-                .collect()
-        };
-        let clump = |with_hg: bool| -> f64 {
-            jobs.iter()
-                .zip(&outs)
-                .filter(|(j, _)| j.0 == case && j.3.is_some() == with_hg)
-                .map(|(_, o)| o.worst.min_spacing)
-                .fold(f64::INFINITY, f64::min)
-        };
-        let (a, b) = (describe(false), describe(true));
-        let list = |v: &[String]| {
-            if v.is_empty() {
-                "none".to_owned()
-            } else {
-                v.join("; ")
-            }
-        };
-        findings.push(format!(
-            "**Tension, {}**: broken or stopped without hourglass control: {}; with it \
-             (alpha {HG}): {}. Smallest pair distance {} dx without, {} dx with.",
-            case.name(),
-            list(&a),
-            list(&b),
-            fmt_num(clump(false)),
-            fmt_num(clump(true))
-        ));
-    }
-    // Figures: the final particles of every variant, coloured by the neighbour count over the
-    // initial count (fracture and starved particles show as dark).
+    rows
+}
+
+/// The finding of one case: the variants that broke or stopped, without and with hourglass
+/// control, and the smallest pair distances.
+fn finding(case: Case, jobs: &[Job], outs: &[Outcome]) -> String {
+    let describe = |with_hg: bool| -> Vec<String> {
+        jobs.iter()
+            .zip(outs)
+            .filter(|(j, o)| {
+                j.0 == case
+                    && j.3.is_some() == with_hg
+                    && (!o.st.survived() || o.worst.fragments > case.intact_fragments())
+            })
+            .map(|(&(_, c, s, _), o)| {
+                let what = if o.st.survived() {
+                    format!("{} fragments", o.worst.fragments)
+                } else {
+                    format!("stopped: {}", o.st.outcome())
+                };
+                format!("{} / {} ({what})", c.name(), smooth_key(s))
+            })
+            .collect()
+    };
+    let clump = |with_hg: bool| -> f64 {
+        jobs.iter()
+            .zip(outs)
+            .filter(|(j, _)| j.0 == case && j.3.is_some() == with_hg)
+            .map(|(_, o)| o.worst.min_spacing)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (a, b) = (describe(false), describe(true));
+    let list = |v: &[String]| {
+        if v.is_empty() {
+            "none".to_owned()
+        } else {
+            v.join("; ")
+        }
+    };
+    format!(
+        "**Tension, {}**: broken or stopped without hourglass control: {}; with it \
+         (alpha {HG}): {}. Smallest pair distance {} dx without, {} dx with.",
+        case.name(),
+        list(&a),
+        list(&b),
+        fmt_num(clump(false)),
+        fmt_num(clump(true))
+    )
+}
+
+/// The figures: the final particles of every variant, coloured by the neighbour count over
+/// the initial count (fracture and starved particles show as dark); their links into `md`.
+fn figures(rep: &mut CheckReport, md: &mut String, jobs: &[Job], outs: &[Outcome]) {
     for case in [Case::Bar, Case::Rings] {
         let mut svgs = Vec::new();
-        for (&(cs, c, s, hg), o) in jobs.iter().zip(&outs) {
+        for (&(cs, c, s, hg), o) in jobs.iter().zip(outs) {
             if cs != case {
                 continue;
             }
@@ -499,6 +498,23 @@ pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> Str
         );
         let _ = writeln!(md, "\n![{name}]({name}.svg)\n");
     }
+}
+
+/// Run the tension part; returns its Markdown section.
+pub fn run(tier: Tier, rep: &mut CheckReport, findings: &mut Vec<String>) -> String {
+    let plan = plan(tier);
+    let jobs = jobs();
+    let outs = common::run_parallel(
+        &jobs,
+        |j| if j.0 == Case::Rings { 2.0 } else { 1.0 },
+        |&(case, c, s, hg)| run_one(&plan, case, c, s, hg),
+    );
+    let mut md = intro(&plan);
+    let rows = record(rep, &jobs, &outs);
+    for case in [Case::Bar, Case::Rings] {
+        findings.push(finding(case, &jobs, &outs));
+    }
+    figures(rep, &mut md, &jobs, &outs);
     md.push_str(&md_table(
         &[
             "case",

@@ -5,8 +5,8 @@ use std::f64::consts::PI;
 use std::time::Instant;
 
 use sph_core::diagnostics::EnergyNorm;
-use sph_core::operator::{build_from_tensors, Correction, OperatorConfig};
 use sph_core::material::Material;
+use sph_core::operator::{build_from_tensors, Correction, OperatorConfig};
 use sph_core::run::build_solver_with;
 use sph_core::scene::{InitialState, Scene, SmoothingKind};
 use sph_core::solver::{EnergyUpdate, Solver, SolverConfig};
