@@ -89,7 +89,8 @@ fn toml_vec(v: &[f64]) -> String {
 
 impl BoxScene {
     /// The scene, validated, with end time 1 s and no outputs (the checks step it
-    /// themselves) and the defaults of every other key (fpm, tensor smoothing, `cfl` 0.3);
+    /// themselves), lattice masses (`masses = "lattice"`) and the defaults of every other
+    /// key (fpm, tensor smoothing, `cfl` 0.3);
     /// change fields and call [`Scene::validate`] again.
     pub fn scene(&self) -> Result<Scene, String> {
         let mut text = format!(
@@ -124,9 +125,12 @@ impl BoxScene {
                 }
                 other => return Err(format!("BoxScene has no {} bodies", other.kind())),
             };
+            // Lattice masses: these blocks stand for the checks' former hand-built lattices
+            // (rho0 dx^D per particle), whose committed results they reproduce; case files
+            // get the nominal masses (METHOD.md §14.5).
             text += &format!(
                 "[[bodies]]\nname = \"{}\"\nmaterial = \"m{}\"\nvelocity = {}\n\
-                 shapes = [ {{ {shape} }} ]\n",
+                 masses = \"lattice\"\nshapes = [ {{ {shape} }} ]\n",
                 b.name,
                 b.material,
                 toml_vec(&b.velocity),
