@@ -546,11 +546,14 @@ impl Scene {
             let (m, h_i) = if scale[k] == 1.0 {
                 (lattice_m, h)
             } else {
-                // Density-scaled smoothing follows the particle volume m / rho: start it
+                // Density-scaled smoothing follows the particle volume m / rho (in RZ the
+                // meridional area m / (rho r), as the smoothing package reads it): start it
                 // where the model puts it, h = eta (m / rho0)^(1/D).
                 let h_i = match model {
                     SmoothingModel::DensityScaled { eta } => {
-                        eta * (lattice_m * scale[k] / mat.rho0).powf(1.0 / D as f64)
+                        let mass = lattice_m * scale[k];
+                        let mass = if rz { mass / p[0] } else { mass };
+                        eta * (mass / mat.rho0).powf(1.0 / D as f64)
                     }
                     _ => h,
                 };
@@ -766,6 +769,31 @@ shapes = [ {{ type = "box", min = [-1.0, -2.0], max = [1.0, -1.0] }} ]
             }
         }
         assert_eq!(va[1].mass_scale, 1.0);
+        // In RZ the model reads the meridional area m / (rho r): a sphere of radius 0.73 on
+        // the axis (not a whole number of cells) starts at h = eta (m / (rho0 r))^(1/2).
+        let rz_text = text("")
+            .replace("dimension = 2\n", "dimension = 2\ngeometry = \"rz\"\n")
+            .replace("centre = [0.0, 0.0]", "centre = [0.0, 3.0]")
+            .replace(
+                "min = [-1.0, -2.0], max = [1.0, -1.0]",
+                "min = [0.0, 0.0], max = [1.0, 1.0]",
+            );
+        let rz = parse(&rz_text).unwrap();
+        let init = rz.build::<2>().unwrap();
+        let vr = rz.body_volumes(&init);
+        assert!((vr[0].mass_scale - 1.0).abs() > 1e-3, "{:?}", vr[0]);
+        assert!(
+            (vr[0].filled - 2.0 / 3.0 * 0.73f64.powi(3)).abs() < 1e-12,
+            "{:?}",
+            vr[0]
+        );
+        let p = &init.particles;
+        for i in (0..p.len()).filter(|&i| p.body[i] == 0) {
+            let h = eta * (p.m[i] / (rho0 * p.x[i][0])).sqrt();
+            let h_built = 1.0 / p.g[i][(0, 0)];
+            assert!((h_built - h).abs() < 1e-12 * h, "{h_built} {h}");
+            assert!((h - eta * 0.1).abs() < 0.05 * h, "{h}");
+        }
         let e = parse(&text("masses = \"cells\"")).unwrap_err().to_string();
         assert!(e.contains("bodies[0].masses") && e.contains("lattice"), "{e}");
     }

@@ -211,16 +211,24 @@ impl Scene {
             }
             // The minimum-image search is exact while every support radius is at most half
             // the period (METHOD.md §4); supports that grow are checked by the solver every
-            // step (`FailureCause::SupportExceedsPeriod`).
-            let min_len = 2.0 * self.support_radius();
+            // step (`FailureCause::SupportExceedsPeriod`). Hourglass control keeps its
+            // reference pairs over a renewal interval while they stretch, with no such check:
+            // it keeps the wider margin of 4 radii.
+            let radii = if self.hourglass.is_some() { 4.0 } else { 2.0 };
+            let min_len = radii * self.support_radius();
             if hi - lo < min_len {
                 return Err(e(
                     &f,
                     format!(
-                        "length {} is shorter than 2 support radii (2 x 2h = {}): a \
-                         neighbour could lie nearer through its other periodic image",
+                        "length {} is shorter than {radii} support radii ({radii} x 2h = {}): \
+                         a neighbour could lie nearer through its other periodic image{}",
                         num(hi - lo),
-                        num(min_len)
+                        num(min_len),
+                        if self.hourglass.is_some() {
+                            " (with hourglass control, whose reference pairs stretch)"
+                        } else {
+                            ""
+                        }
                     ),
                 ));
             }
@@ -869,27 +877,35 @@ mod tests {
     }
 
     /// A periodic length of exactly 2 support radii (`4h`) is accepted, one just shorter is
-    /// rejected naming the axis (METHOD.md §4).
+    /// rejected naming the axis (METHOD.md §4); with hourglass control the limit is 4 radii.
     #[test]
     fn periodic_length_of_two_support_radii_is_the_limit() {
-        let strip = |len: &str| {
+        let strip_with = |len: &str, extra: &str| {
             format!(
-                "[scene]\nname = \"strip\"\ndimension = 2\n\
+                "{extra}[scene]\nname = \"strip\"\ndimension = 2\n\
                  [discretisation]\ndx = 1.0\nlattice = \"square\"\nh_over_dx = 1.5\n\
                  smoothing = \"constant-scalar\"\ncorrection = \"fpm\"\n\
-                 [domain]\nperiodic = {{ x = [0.0, 8.0], y = [0.0, {len}] }}\n\
+                 [domain]\nperiodic = {{ x = [0.0, 12.0], y = [0.0, {len}] }}\n\
                  [time]\nend = 1.0\n\
                  [[materials]]\nname = \"m\"\npreset = \"paper-steel\"\n\
                  [[bodies]]\nname = \"b\"\nmaterial = \"m\"\n\
                  shapes = [ {{ type = \"box\", min = [0.0, 0.0], max = [8.0, 6.0] }} ]\n"
             )
         };
+        let strip = |len: &str| strip_with(len, "");
         // h = 1.5: support radius 3, limit 6.
         let s = parse(&strip("6.0")).unwrap();
         assert_eq!(s.build::<2>().unwrap().particles.len(), 48);
         let e = parse(&strip("5.99")).unwrap_err();
         assert_eq!(e.field, "domain.periodic.y", "{e}");
         assert!(e.reason.contains("2 support radii"), "{e}");
+        // Hourglass control's reference pairs stretch over a renewal interval: 4 radii, 12.
+        let hg = "[stabilisation]\nhourglass = 0.1\n";
+        let ok = parse(&strip_with("12.0", hg));
+        assert!(ok.is_ok(), "{:?}", ok.err());
+        let e = parse(&strip_with("11.99", hg)).unwrap_err();
+        assert_eq!(e.field, "domain.periodic.y", "{e}");
+        assert!(e.reason.contains("4 support radii"), "{e}");
     }
 
     #[test]
