@@ -1,7 +1,7 @@
 //! Building blocks of a declarative study (a check written as plan per tier, jobs, typed
 //! rows, criteria): [`Criterion`] (a required or finding criterion on one physical quantity,
 //! judged against a stated tolerance) and [`Refinement`] (observed order and Richardson
-//! extrapolation of a quantity over a sequence of halvings of dx).
+//! extrapolation of a quantity over a sequence of refinements of dx).
 
 use crate::format::{fmt_num, md_table};
 
@@ -176,6 +176,65 @@ impl Refinement {
             extrapolated,
         })
     }
+
+    /// From values at resolutions `ns` (e.g. `R0 / dx`, increasing, coarsest first) whose
+    /// ratios need not be constant (`2, 3, 4, 6, 8`; `10, 19, 38, 76`). With spacings
+    /// `h_k = 1 / n_k`, the observed order `p` solves
+    /// `(f2 - f1) / (f3 - f2) = (h1^p - h2^p) / (h2^p - h3^p)` over the three finest levels
+    /// (bisection on `p` in `[0.05, 10]`; the right side grows with `p`), and the Richardson
+    /// estimate is `f3 + (f3 - f2) h3^p / (h2^p - h3^p)`; both reduce to [`Refinement::of`]'s
+    /// at a constant ratio. The same rules as there: no order unless the three finest levels
+    /// are monotone, no estimate unless `p` lies in `[0.5, 4]`. `None` with fewer than two
+    /// levels, a non-finite value or resolutions that do not increase.
+    pub fn of_resolutions(values: &[f64], ns: &[f64]) -> Option<Self> {
+        let n = values.len();
+        if n < 2
+            || ns.len() != n
+            || values.iter().any(|v| !v.is_finite())
+            || ns.windows(2).any(|w| !(w[1] > w[0] && w[0] > 0.0))
+        {
+            return None;
+        }
+        let (f2, f3) = (values[n - 2], values[n - 1]);
+        let last_change = (f3 - f2).abs() / f3.abs();
+        let mut order = None;
+        let mut extrapolated = None;
+        if n >= 3 {
+            let f1 = values[n - 3];
+            let (d1, d2) = (f2 - f1, f3 - f2);
+            let (h1, h2, h3) = (1.0 / ns[n - 3], 1.0 / ns[n - 2], 1.0 / ns[n - 1]);
+            if d1 != 0.0 && d2 != 0.0 && d1.signum() == d2.signum() {
+                let target = d1 / d2;
+                let ratio_at = |p: f64| (h1.powf(p) - h2.powf(p)) / (h2.powf(p) - h3.powf(p));
+                let (mut lo, mut hi) = (0.05_f64, 10.0_f64);
+                if (ratio_at(lo)..=ratio_at(hi)).contains(&target) {
+                    for _ in 0..200 {
+                        let mid = 0.5 * (lo + hi);
+                        if ratio_at(mid) < target {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    let p = 0.5 * (lo + hi);
+                    order = Some(p);
+                    extrapolated = (0.5..=4.0)
+                        .contains(&p)
+                        .then(|| f3 + d2 * h3.powf(p) / (h2.powf(p) - h3.powf(p)));
+                } else {
+                    // Outside the bracket: an order below 0.05 or above 10, reported as the
+                    // bound it passes (no estimate either way).
+                    order = Some(if target < ratio_at(lo) { lo } else { hi });
+                }
+            }
+        }
+        Some(Self {
+            finest: f3,
+            last_change,
+            order,
+            extrapolated,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -193,6 +252,29 @@ mod tests {
         assert!((r.order.unwrap() - 1.5).abs() < 1e-12);
         assert!((r.extrapolated.unwrap() - 3.0).abs() < 1e-12);
         assert!((r.last_change - (f[2] - f[3]) / f[3]).abs() < 1e-15);
+    }
+
+    #[test]
+    fn uneven_refinement_recovers_a_power_law_limit_and_order() {
+        // f(n) = 7 + 2 n^-1.3 at the 3D Taylor ladder n = 2, 3, 4, 6, 8.
+        let ns = [2.0, 3.0, 4.0, 6.0, 8.0];
+        let f: Vec<f64> = ns.iter().map(|n: &f64| 7.0 + 2.0 * n.powf(-1.3)).collect();
+        let r = Refinement::of_resolutions(&f, &ns).unwrap();
+        assert!((r.order.unwrap() - 1.3).abs() < 1e-9, "{r:?}");
+        assert!((r.extrapolated.unwrap() - 7.0).abs() < 1e-9, "{r:?}");
+        assert!((r.last_change - (f[3] - f[4]).abs() / f[4]).abs() < 1e-15);
+        // At a constant ratio it is the halving rule.
+        let g = [1.0, 0.5, 0.25].map(|h: f64| 3.0 + 0.5 * h.powf(1.5));
+        let a = Refinement::of(&g, 2.0).unwrap();
+        let b = Refinement::of_resolutions(&g, &[1.0, 2.0, 4.0]).unwrap();
+        assert!((a.order.unwrap() - b.order.unwrap()).abs() < 1e-9);
+        assert!((a.extrapolated.unwrap() - b.extrapolated.unwrap()).abs() < 1e-9);
+        // Non-monotone levels: no order; resolutions that do not increase: nothing.
+        assert!(Refinement::of_resolutions(&[7.19, 7.25, 6.57], &[6.0, 8.0, 12.0])
+            .unwrap()
+            .order
+            .is_none());
+        assert!(Refinement::of_resolutions(&[1.0, 2.0], &[4.0, 4.0]).is_none());
     }
 
     #[test]

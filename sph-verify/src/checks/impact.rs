@@ -11,13 +11,17 @@
 //! **Pass criterion** (`pass_policy`): the method under test is tensor smoothing with the
 //! `fpm` correction, so the check passes when every tensor/fpm run (every speed, dimension,
 //! material, resolution, with or without hourglass control) reaches its end time, every run's
-//! energy-budget error (at every output it reached) is below [`ENERGY_TOL`], and the Fig. 2/3
-//! figures are written. A baseline run (constant scalar smoothing, or the `none` correction)
+//! energy-budget error (at every output it reached) is below [`ENERGY_TOL`], the Fig. 2/3
+//! figures are written, and, at the full tier, the tensor's geometry has converged: crater
+//! depth, bar length and mushroom width of the main 2D runs change by at most
+//! `convergence::CONV_TOL` between the two finest resolutions (module `convergence`). Below
+//! the full tier the verdict is labelled a smoke test. A baseline run (constant scalar smoothing, or the `none` correction)
 //! that stops on a solver guard is a finding (the paper claims scalar smoothing breaks down at
 //! 800 m/s), listed in the report's failed-runs table and counted in
 //! `runs_failed_baseline`, not a failure of the check. The paper's claims are reported
 //! (yes / no / inconclusive), not required.
 
+mod convergence;
 mod figures;
 mod plan;
 mod report;
@@ -380,10 +384,17 @@ pub(crate) fn rel_diff(a: f64, b: f64) -> f64 {
 }
 
 /// The pass criterion (module docs): at least one run, no tensor/fpm run failed, no run with
-/// an energy-budget error at or above [`ENERGY_TOL`], the Fig. 2/3 figures written. Baseline
-/// failures do not enter.
-fn pass_policy(runs: usize, method_failed: usize, energy_bad: usize, figures_ok: bool) -> bool {
-    runs > 0 && method_failed == 0 && energy_bad == 0 && figures_ok
+/// an energy-budget error at or above [`ENERGY_TOL`], the Fig. 2/3 figures written, and every
+/// required convergence criterion met (`converged`; there are none below the full tier).
+/// Baseline failures do not enter.
+fn pass_policy(
+    runs: usize,
+    method_failed: usize,
+    energy_bad: usize,
+    figures_ok: bool,
+    converged: bool,
+) -> bool {
+    runs > 0 && method_failed == 0 && energy_bad == 0 && figures_ok && converged
 }
 
 /// `v<speed> <label> dx=<um>` of each run, comma-separated (the verdict's run lists).

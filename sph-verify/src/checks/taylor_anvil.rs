@@ -3,7 +3,7 @@
 //! length and mushroom radius are compared with converged finite-element results (Simo 1992,
 //! Zienkiewicz et al. 1998, Foulk et al. 2021): length 21.42-21.48 mm, radius 7.11-7.29 mm.
 //!
-//! Full 3D (the solver has no axisymmetric mode). The scene is `cases/taylor-anvil-3d.toml`
+//! Full 3D (the axisymmetric runs are check `taylor_rz`). The scene is `cases/taylor-anvil-3d.toml`
 //! (compiled in) with `dx = R0 / n`, the smoothing (constant scalar, tensor; fpm correction)
 //! and the hourglass control varied here. Standard and Full also refine the scalar run alone
 //! beyond the finest scalar/tensor pair (the tensor's step collapses with the kernel aspect
@@ -31,9 +31,10 @@
 //!
 //! Pass (`pass_policy`): every tensor run (the method under test) completes; every run has
 //! an energy-budget error `|E(t) - E(0)| / KE(0)` below [`ENERGY_TOL`] at every output it
-//! reached; at Standard and Full also the validation target (length within [`LENGTH_TARGET`]
-//! and radius within [`RADIUS_TARGET`] of the band centres) for the tensor run at the finest
-//! resolution of the tier. A scalar run (the baseline) that stops on a solver guard is a
+//! reached; at Standard and Full also the validation target for the tensor run: length within
+//! [`LENGTH_TARGET`] and radius within [`RADIUS_TARGET`] of the band centres at the finest
+//! resolution of the tier, and converged (the larger of the length and radius changes over the
+//! last refinement at most [`LAST_CHANGE_TARGET`]). A scalar run (the baseline) that stops on a solver guard is a
 //! finding, reported with step, time, particle and cause and counted in
 //! `runs_failed_baseline`, as in `impact`: the paper's claim is that scalar smoothing breaks
 //! down. The quick tier is a smoke test (a very coarse bar, R0/dx = 2), not the validation.
@@ -51,6 +52,7 @@ use crate::check::{Cell, Check, CheckContext, CheckError, CheckReport, Table, Ti
 use crate::plot::{self, ColourMode, Series};
 use crate::progress;
 use crate::report::{fmt_num, md_table};
+use crate::study::Refinement;
 
 mod report;
 use report::build_report;
@@ -61,6 +63,9 @@ pub const ENERGY_TOL: f64 = 1e-8;
 pub const LENGTH_TARGET: f64 = 0.01;
 /// Validation target: relative radius error against the band centre.
 pub const RADIUS_TARGET: f64 = 0.03;
+/// Convergence target: the larger of the length and radius changes over the last refinement
+/// of the tier's ladder (the tensor run).
+pub const LAST_CHANGE_TARGET: f64 = 0.01;
 /// Hourglass-control coefficient of the hourglass runs.
 pub const HOURGLASS_ALPHA: f64 = 0.1;
 /// Reference final length band (mm).
@@ -483,5 +488,39 @@ mod tests {
         t.1 = outcome(None);
         let rep = build_report(Tier::Standard, &plan, &runs).expect("report");
         assert!(!rep.pass, "{}", rep.verdict);
+    }
+
+    /// Regression (issue: the verdict rested on one resolution): a tensor ladder whose finest
+    /// run lies in the band but still moves by more than 1 % over the last refinement fails;
+    /// the same ladder settled within 1 % passes, with its order and estimate reported.
+    #[test]
+    fn tensor_within_the_band_but_not_converged_fails() {
+        let plan = Plan {
+            ns: vec![2, 3, 4],
+            hg: vec![],
+            scalar_only: vec![],
+        };
+        let ladder = |r: [f64; 3]| -> Vec<(Job, Outcome)> {
+            jobs(&plan)
+                .into_iter()
+                .map(|j| {
+                    let k = plan.ns.iter().position(|&n| n == j.n).expect("level");
+                    (j, outcome(Some(r[k])))
+                })
+                .collect()
+        };
+        // Radius 6.60, 6.90, 7.05 mm: 7.05 is within 3 % of 7.2, the last change 2.1 %.
+        let rep = build_report(Tier::Standard, &plan, &ladder([6.6, 6.9, 7.05])).expect("report");
+        assert!(!rep.pass, "{}", rep.verdict);
+        assert_eq!(rep.metrics.get("validation_band_met").copied(), Some(1.0));
+        assert_eq!(rep.metrics.get("tensor_converged").copied(), Some(0.0));
+        let change = rep.metrics["tensor_last_refinement_change"];
+        assert!((change - 0.15 / 7.05).abs() < 1e-12, "{change}");
+        assert!(rep.verdict.contains("NOT converged"), "{}", rep.verdict);
+        // Radius 7.0, 7.15, 7.19 mm: last change 0.56 %, monotone: converged, passes.
+        let rep = build_report(Tier::Standard, &plan, &ladder([7.0, 7.15, 7.19])).expect("report");
+        assert!(rep.pass, "{}", rep.verdict);
+        assert_eq!(rep.metrics.get("tensor_converged").copied(), Some(1.0));
+        assert!(rep.metrics.contains_key("tensor_radius_order"));
     }
 }

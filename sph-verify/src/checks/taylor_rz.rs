@@ -26,7 +26,11 @@
 //! layer alone is not monotone in dx (6.7 mm at R0/dx = 32 against 7.1 mm one layer up);
 //! `radius_moment` =
 //! `sqrt(2 sum V r^2 / sum V)` over the slab `z < min z + dx` (the 3D check's definition; in
-//! RZ the per-radian volume weights each ring by its circumference, as the 3D volumes do).
+//! RZ the per-radian volume weights each ring by its circumference, as the 3D volumes do; the
+//! RZ-against-3D radius criterion compares it, as the one definition both geometries compute
+//! alike); `radius_face` = the outermost centre of that slab plus dx/2 (the radius at the
+//! wall itself, reported with its own refinement) and `lip_height` = the height of the
+//! outermost particle above the lowest one (how far the widest point sits above the foot).
 
 use std::time::Instant;
 
@@ -161,6 +165,12 @@ pub struct Row {
     pub radius: f64,
     /// Final second-moment radius (m).
     pub radius_moment: f64,
+    /// Final radius of the face: the outermost centre within dx of the lowest particle, plus
+    /// dx/2 (m); the analogue of the reference's radius at the wall, reported beside `radius`.
+    pub radius_face: f64,
+    /// Height of the widest point above the foot: the axial coordinate of the outermost
+    /// particle minus the lowest one (m); a lip lifted off the wall shows as a few dx.
+    pub lip_height: f64,
     /// Largest `|E - E0| / K0` over the outputs.
     pub energy_err: f64,
     /// Smallest time step.
@@ -301,16 +311,25 @@ pub fn scene_of(job: &Job) -> Result<Scene, String> {
     Ok(s)
 }
 
-/// Length, mushroom radius and second-moment radius at the wall, from the measurements a
-/// scene run writes to `bodies.csv` (`sph_core::measure`): the bar is body 0, its axis the
-/// origin of the lateral coordinates (`r = 0` in RZ).
-fn measure<const D: usize>(solver: &Solver<D>, geometry: Geometry, dx: f64) -> (f64, f64, f64) {
+/// Length, mushroom radius, second-moment radius at the wall, face radius and lip height
+/// (written into `row`), from the measurements a scene run writes to `bodies.csv`
+/// (`sph_core::measure`): the bar is body 0, its axis the origin of the lateral coordinates
+/// (`r = 0` in RZ).
+fn measure<const D: usize>(solver: &Solver<D>, geometry: Geometry, dx: f64, row: &mut Row) {
     let axes = BodyAxes {
         centre: vec![[0.0, 0.0]],
         axisymmetric: geometry == Geometry::Axisymmetric,
     };
     let m = &body_measures(solver, &axes, dx)[0];
-    (m.length + dx, m.radius_outer + 0.5 * dx, m.face_radius_equivalent)
+    row.length = m.length + dx;
+    row.radius = m.radius_outer + 0.5 * dx;
+    row.radius_moment = m.face_radius_equivalent;
+    row.radius_face = m.face_radius_outer + 0.5 * dx;
+    let p = &solver.state.particles;
+    let widest = (0..p.len())
+        .filter(|&i| p.body[i] == 0)
+        .max_by(|&a, &b| axes.lateral(0, &p.x[a]).total_cmp(&axes.lateral(0, &p.x[b])));
+    row.lip_height = widest.map_or(0.0, |i| p.x[i][D - 1] - m.axial_min);
 }
 
 /// Run a Taylor scene of spacing `dx` into `row` (its wall time is the caller's).
@@ -339,7 +358,7 @@ pub fn run_dim<const D: usize>(scene: &Scene, dx: f64, row: &mut Row) {
         row.aspect_max = row.aspect_max.max(d.aspect_max);
         row.eps_p_max = d.eps_p_max;
     }
-    (row.length, row.radius, row.radius_moment) = measure(&solver, scene.geometry, dx);
+    measure(&solver, scene.geometry, dx, row);
     row.steps = solver.state.step;
 }
 
@@ -364,6 +383,8 @@ struct ModelResult {
     ns: Vec<usize>,
     length: Option<Refinement>,
     radius: Option<Refinement>,
+    /// The face radius (`Row::radius_face`), reported beside the compared radius.
+    radius_face: Option<Refinement>,
 }
 
 fn model_results(plan: &Plan, runs: &[(Job, Row)]) -> Vec<ModelResult> {
@@ -391,6 +412,7 @@ fn model_results(plan: &Plan, runs: &[(Job, Row)]) -> Vec<ModelResult> {
                 ns: ns.clone(),
                 length: of(|r| r.length),
                 radius: of(|r| r.radius),
+                radius_face: of(|r| r.radius_face),
             }
         })
         .collect()
@@ -493,10 +515,26 @@ fn criteria(plan: &Plan, runs: &[(Job, Row)], models: &[ModelResult]) -> Vec<Cri
             diff(|r| r.length),
             RZ_VS_3D_TOL,
         ));
+        // Like for like: the footprint's second-moment radius is computed alike in both
+        // geometries; the largest radius is not (on the 3D square lattice the most protruding
+        // particle lies off the axes, 3.36 mm for the undeformed bar at R0/dx = 8), so its
+        // difference is a finding.
         c.push(Criterion::new(
             w,
             "rz_vs_3d_taylor_radius_rel_diff",
-            format!("|R_rz - R_3d| / R_3d (mushroom radius), constant scalar, R0/dx = {n}"),
+            format!(
+                "|R_rz - R_3d| / R_3d (footprint second-moment radius, `radius_moment`), \
+                 constant scalar, R0/dx = {n}"
+            ),
+            diff(|r| r.radius_moment),
+            RZ_VS_3D_TOL,
+        ));
+        c.push(Criterion::finding(
+            "rz_vs_3d_taylor_radius_max_rel_diff",
+            format!(
+                "|R_rz - R_3d| / R_3d (largest radius `max r + dx/2`; biased in 3D by the \
+                 lattice), constant scalar, R0/dx = {n}"
+            ),
             diff(|r| r.radius),
             RZ_VS_3D_TOL,
         ));
@@ -707,5 +745,32 @@ mod tests {
         assert!(rep.pass, "{}", rep.verdict);
         assert!(rep.verdict.starts_with("smoke test"), "{}", rep.verdict);
         assert!(rep.smoke, "the quick tier is marked a smoke test");
+    }
+
+    /// Regression (the cross-check compared the largest radius, which the 3D square lattice
+    /// biases: 8.28 mm in 3D against 6.80 mm in RZ at R0/dx = 8): the required radius
+    /// criterion compares the footprint's second-moment radius; the largest radius is a
+    /// finding.
+    #[test]
+    fn rz_against_3d_compares_the_second_moment_radius() {
+        let mut runs = scalar_runs(&[(8, 21.77, 6.80)]);
+        runs[0].1.radius_moment = 7.00e-3;
+        let mut three_d = runs[0].clone();
+        three_d.0.geom = Geom::ThreeD;
+        three_d.1.length = 21.50e-3;
+        three_d.1.radius = 8.28e-3;
+        three_d.1.radius_moment = 7.10e-3;
+        runs.push(three_d);
+        let mut p = plan_of(vec![8]);
+        p.cross_3d = vec![8];
+        let m = model_results(&p, &runs);
+        let c = criteria(&p, &runs, &m);
+        let get = |k: &str| c.iter().find(|c| c.name == k).expect(k);
+        let r = get("rz_vs_3d_taylor_radius_rel_diff");
+        assert_eq!(r.weight, Weight::Required);
+        assert!((r.value.unwrap() - 0.1 / 7.1).abs() < 1e-12 && r.met());
+        let r = get("rz_vs_3d_taylor_radius_max_rel_diff");
+        assert_eq!(r.weight, Weight::Finding);
+        assert!(!r.met());
     }
 }

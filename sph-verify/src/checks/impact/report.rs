@@ -65,6 +65,9 @@ pub(super) fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<
     figures.extend(baseline_figure(runs));
     other_materials_md(&mut md, runs);
     three_d_section(&mut md, &mut rep, &mut figures, plan, runs);
+    let seqs = convergence::sequences(plan, runs);
+    let crit = convergence::criteria(tier, &seqs);
+    convergence::convergence_md(&mut md, &mut rep, &seqs, &crit);
     figures_md(&mut md, &mut rep, figures);
     resolution_plots(&mut rep, &speeds, runs)?;
 
@@ -73,7 +76,7 @@ pub(super) fn build_report(tier: Tier, plan: &Plan, runs: &[Outcome]) -> Result<
     rep.table(rt);
     rep.metric("claims_claims", claims.len() as f64);
     rep.metric("claims_held", held as f64);
-    pass_and_verdict(&mut rep, tier, runs, &tally, held, claims.len());
+    pass_and_verdict(&mut rep, tier, runs, &tally, (held, claims.len()), &crit);
     Ok(rep)
 }
 
@@ -1143,15 +1146,18 @@ fn resolution_plots(rep: &mut CheckReport, speeds: &[Speed], runs: &[Outcome]) -
 }
 
 /// The pass criterion ([`pass_policy`]), the metric `figures_written`, the verdict line and, below the full tier, the
-/// smoke-test mark.
+/// smoke-test mark. `claims` = (held, of); `crit`: the convergence criteria.
 fn pass_and_verdict(
     rep: &mut CheckReport,
     tier: Tier,
     runs: &[Outcome],
     tally: &Tally,
-    held: usize,
-    claims: usize,
+    (held, claims): (usize, usize),
+    crit: &[crate::study::Criterion],
 ) {
+    // Below the full tier there are no required criteria (`all_required_met` would be false).
+    let unconverged = crate::study::unmet_required(crit);
+    let converged = unconverged.is_empty();
     let figures_ok = ["fig3_v800", "fig2_v200"]
         .iter()
         .all(|f| rep.plots.iter().any(|p| p.name == *f));
@@ -1160,6 +1166,7 @@ fn pass_and_verdict(
         tally.method_failed.len(),
         tally.e_bad.len(),
         figures_ok,
+        converged,
     );
     rep.metric("figures_written", if figures_ok { 1.0 } else { 0.0 });
     let base = format!(
@@ -1179,6 +1186,24 @@ fn pass_and_verdict(
         held,
         claims
     );
+    let tensor_change = crit
+        .iter()
+        .filter(|c| c.name.contains("_tensor_"))
+        .filter_map(|c| c.value)
+        .fold(None, |a: Option<f64>, v| Some(a.map_or(v, |a| a.max(v))));
+    let base = match tensor_change {
+        Some(v) => format!(
+            "{base}; tensor geometry largest last-refinement change {} % (bound {} %, {})",
+            fmt_num(100.0 * v),
+            100.0 * convergence::CONV_TOL,
+            if tier == Tier::Full {
+                "required"
+            } else {
+                "not judged at this tier"
+            }
+        ),
+        None => base,
+    };
     let verdict = if !tally.method_failed.is_empty() {
         format!(
             "FAIL: tensor/fpm run(s) failed ({}); {base}",
@@ -1189,13 +1214,19 @@ fn pass_and_verdict(
             "FAIL: energy error above the bound in {} run(s); {base}",
             tally.e_bad.len()
         )
+    } else if !converged {
+        format!(
+            "FAIL: tensor geometry not converged ({} above {} %); {base}",
+            unconverged.join(", "),
+            100.0 * convergence::CONV_TOL
+        )
     } else {
         base
     };
     rep.verdict(pass, verdict);
     if tier != Tier::Full {
         // Below the full tier the verdict rests on completion and the energy budget only; the
-        // geometry metrics are too coarse to judge (issue: convergence rule pending).
+        // geometry is too coarse to judge, so its convergence criteria are findings.
         rep.smoke_test();
     }
 }

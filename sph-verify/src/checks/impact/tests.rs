@@ -2,17 +2,24 @@ use super::*;
 
 #[test]
 fn pass_policy_ignores_baseline_failures_only() {
-    assert!(pass_policy(21, 0, 0, true));
+    assert!(pass_policy(21, 0, 0, true, true));
     assert!(
-        !pass_policy(21, 1, 0, true),
+        !pass_policy(21, 1, 0, true, true),
         "a tensor/fpm failure fails the check"
     );
     assert!(
-        !pass_policy(21, 0, 1, true),
+        !pass_policy(21, 0, 1, true, true),
         "an energy-budget error fails the check"
     );
-    assert!(!pass_policy(21, 0, 0, false), "missing figures fail the check");
-    assert!(!pass_policy(0, 0, 0, true), "no runs");
+    assert!(
+        !pass_policy(21, 0, 0, false, true),
+        "missing figures fail the check"
+    );
+    assert!(!pass_policy(0, 0, 0, true, true), "no runs");
+    assert!(
+        !pass_policy(21, 0, 0, true, false),
+        "unconverged tensor geometry fails the check"
+    );
 }
 
 #[test]
@@ -83,4 +90,75 @@ fn tiny_3d_run_completes_with_slice() {
     // N even: the slice is the layer at y = dx/2, one of two columns of the bar's 2 x 2
     // cross-section; fewer particles than the whole set.
     assert!(!snap.xy.is_empty() && snap.xy.len() < r.particles);
+}
+
+/// Regression (issue: the verdict had no physical quantity): at the full tier the tensor's
+/// geometry must settle within `CONV_TOL` over the last refinement; the scalar's is a
+/// finding; a missing level leaves the criterion unmeasured (failed). Synthetic outcomes.
+#[test]
+fn full_tier_requires_the_tensor_geometry_to_converge() {
+    use super::convergence::{criteria, sequences, CONV_TOL};
+    use crate::study::{all_required_met, Weight};
+    let plan = plan(Tier::Full);
+    let outcome = |job: Job, width: f64| {
+        let m = ImpactMetrics {
+            crater_depth: 10e-6,
+            bar_length: 170e-6,
+            mushroom_width: width,
+            ..Default::default()
+        };
+        let fig_t = job.speed.fig_t;
+        Outcome {
+            job,
+            particles: 1,
+            samples: vec![Sample {
+                t: fig_t,
+                m,
+                energy_err: 0.0,
+                steps: 1,
+                wall: 1.0,
+                eps_p_max: 0.0,
+            }],
+            snapshot: None,
+            wall: 1.0,
+            steps: 1,
+            error: None,
+        }
+    };
+    // Mushroom width 100 (1 + 0.5 / N) um: the last change at N = 38 -> 76 (800 m/s) is
+    // about 0.65 %, within tolerance; with 1 + 5 / N it is about 5 %.
+    let runs_with = |c: f64| -> Vec<Outcome> {
+        jobs(&plan)
+            .into_iter()
+            .filter(|j| j.dim == 2 && j.is_main())
+            .map(|j| {
+                let w = 100e-6 * (1.0 + c / j.n as f64);
+                outcome(j, w)
+            })
+            .collect()
+    };
+    let runs = runs_with(0.5);
+    let crit = criteria(Tier::Full, &sequences(&plan, &runs));
+    assert_eq!(crit.len(), 12, "3 metrics x 2 smoothings x 2 speeds");
+    assert!(all_required_met(&crit));
+    let tensor_width = crit
+        .iter()
+        .find(|c| c.name == "v800_tensor_mushroom_width_last_change")
+        .expect("criterion");
+    assert_eq!(tensor_width.weight, Weight::Required);
+    let want = (0.5 / 38.0 - 0.5 / 76.0) / (1.0 + 0.5 / 76.0);
+    assert!((tensor_width.value.unwrap() - want).abs() < 1e-12);
+    assert!(want < CONV_TOL);
+
+    let runs = runs_with(5.0);
+    let crit = criteria(Tier::Full, &sequences(&plan, &runs));
+    assert!(!all_required_met(&crit), "an unconverged tensor width fails");
+    // Below the full tier the same numbers are findings.
+    let crit = criteria(Tier::Standard, &sequences(&plan, &runs));
+    assert!(crit.iter().all(|c| c.weight == Weight::Finding));
+    // A missing finest tensor level: unmeasured, so the required criterion fails.
+    let mut runs = runs_with(0.5);
+    runs.retain(|r| !(r.job.n == 76 && r.job.smoothing == SmoothingKind::Tensor));
+    let crit = criteria(Tier::Full, &sequences(&plan, &runs));
+    assert!(!all_required_met(&crit));
 }

@@ -32,7 +32,9 @@ pub(super) fn build_report(
     failed_runs_md(&mut md, runs, &failed);
 
     let finest = plan.ns.iter().copied().max().unwrap_or(0);
-    let (mut target_lines, target_met) = finest_targets(&mut rep, runs, finest);
+    let (mut target_lines, band_met) = finest_targets(&mut rep, runs, finest);
+    let converged = convergence(&mut rep, &plan.ns, runs, &mut target_lines);
+    let target_met = band_met && converged;
     target_lines.extend(scalar_only_target(&mut rep, runs, finest));
     rep.run_counts(runs.len(), failed.len());
     rep.metric("runs_failed_method", method_failed.len() as f64);
@@ -40,6 +42,8 @@ pub(super) fn build_report(
     rep.metric("runs_baseline", (runs.len() - method_count(runs)) as f64);
     rep.metric("energy_err_max", e_max);
     rep.metric("validation_target_met", if target_met { 1.0 } else { 0.0 });
+    rep.metric("validation_band_met", if band_met { 1.0 } else { 0.0 });
+    rep.metric("tensor_converged", if converged { 1.0 } else { 0.0 });
     rep.metric("finest_r0_over_dx", finest as f64);
     validation_md(&mut md, &target_lines, target_met);
     caveats_md(&mut md, &mut rep, plan, runs, &failed, finest);
@@ -170,8 +174,9 @@ fn pass_md(md: &mut String, tier: Tier) {
             "; the quick tier (R0/dx = 2) is a smoke test, not the validation: the targets are \
              reported but not required"
         } else {
-            "; and the validation target for the tensor run at the finest resolution: length \
-             within 1 %, radius within 3 % of the band centres"
+            "; and the validation target for the tensor run: at the finest resolution, length \
+             within 1 % and radius within 3 % of the band centres, and converged, the larger of \
+             its length and radius changes over the last refinement at most 1 %"
         }
     );
 }
@@ -459,6 +464,88 @@ fn finest_targets(rep: &mut CheckReport, runs: &[(Job, Outcome)], finest: usize)
     (target_lines, target_met)
 }
 
+/// The convergence half of the validation target: per smoothing, the length and radius of the
+/// main runs over the tier's resolutions (`Refinement::of_resolutions`: last change, observed
+/// order, Richardson estimate), metrics `<variant>_last_refinement_change`,
+/// `<variant>_{length,radius}_order` and `..._extrapolated_mm`, and a line each. Returns
+/// whether the tensor run is converged: the larger of its length and radius changes over the
+/// last refinement at most [`LAST_CHANGE_TARGET`] (every level completed).
+fn convergence(
+    rep: &mut CheckReport,
+    ns: &[usize],
+    runs: &[(Job, Outcome)],
+    lines: &mut Vec<String>,
+) -> bool {
+    let mut converged = false;
+    if ns.len() < 2 {
+        return false;
+    }
+    let levels: Vec<f64> = ns.iter().map(|&n| n as f64).collect();
+    for sm in [SmoothingKind::ConstantScalar, SmoothingKind::Tensor] {
+        let key = if sm == SmoothingKind::Tensor {
+            "tensor"
+        } else {
+            "scalar"
+        };
+        let shapes: Option<Vec<Shape>> = ns
+            .iter()
+            .map(|&n| main_run(runs, n, sm).and_then(|(_, o)| o.final_shape()))
+            .collect();
+        let (prev, finest) = (ns[ns.len() - 2], ns[ns.len() - 1]);
+        let Some(shapes) = shapes else {
+            lines.push(format!(
+                "{key}: convergence not measured (a run of R0/dx = {ns:?} did not complete)"
+            ));
+            continue;
+        };
+        let of = |f: fn(&Shape) -> f64| {
+            Refinement::of_resolutions(&shapes.iter().map(|s| f(s) * 1e3).collect::<Vec<_>>(), &levels)
+        };
+        let (Some(l), Some(r)) = (of(|s| s.length), of(|s| s.radius)) else {
+            continue;
+        };
+        let change = l.last_change.max(r.last_change);
+        rep.metric(format!("{key}_last_refinement_change"), change);
+        for (q, x) in [("length", &l), ("radius", &r)] {
+            if let Some(p) = x.order {
+                rep.metric(format!("{key}_{q}_order"), p);
+            }
+            if let Some(e) = x.extrapolated {
+                rep.metric(format!("{key}_{q}_extrapolated_mm"), e);
+            }
+        }
+        let ok = change <= LAST_CHANGE_TARGET;
+        if sm == SmoothingKind::Tensor {
+            converged = ok;
+        }
+        let est = |x: &Refinement, refv: f64| match (x.order, x.extrapolated) {
+            (Some(p), Some(e)) => format!(
+                "order {}, extrapolated {} mm ({:+.1} %)",
+                fmt_num(p),
+                fmt_num(e),
+                100.0 * rel(e, refv)
+            ),
+            (Some(p), None) => format!("order {} (no estimate)", fmt_num(p)),
+            _ => "no order (not monotone)".into(),
+        };
+        lines.push(format!(
+            "{key} refinement R0/dx = {prev} to {finest}: length {:+.2} %, radius {:+.2} % \
+             ({}; length {}, radius {}){}",
+            100.0 * l.last_change,
+            100.0 * r.last_change,
+            if ok { "converged" } else { "NOT converged" },
+            est(&l, LENGTH_REF_MM),
+            est(&r, RADIUS_REF_MM),
+            if sm == SmoothingKind::Tensor {
+                ""
+            } else {
+                " (reported, not required)"
+            }
+        ));
+    }
+    converged
+}
+
 /// The validation line of the finest completed scalar-only run (refined beyond the finest
 /// pair; reported, the check's target is the tensor's) and its metric.
 fn scalar_only_target(rep: &mut CheckReport, runs: &[(Job, Outcome)], finest: usize) -> Option<String> {
@@ -493,10 +580,13 @@ fn validation_md(md: &mut String, target_lines: &[String], target_met: bool) {
     }
     let _ = writeln!(
         md,
-        "\nTarget (at the finest resolution run): length within {} %, radius within {} % of the \
-         band centres. {}\n",
+        "\nTarget: at the finest resolution run, length within {} % and radius within {} % of \
+         the band centres, and a change over the last refinement of at most {} % in each (the \
+         orders and Richardson estimates use spacings 1/(R0/dx) over the three finest levels; \
+         the ladder's ratios are not constant). {}\n",
         100.0 * LENGTH_TARGET,
         100.0 * RADIUS_TARGET,
+        100.0 * LAST_CHANGE_TARGET,
         if target_met {
             "The tensor run meets it."
         } else {

@@ -89,7 +89,11 @@ fn verdict(rep: &mut CheckReport, plan: &Plan, crit: &[Criterion], models: &[Mod
 fn model_metrics(rep: &mut CheckReport, models: &[ModelResult]) {
     for m in models {
         let name = m.smoothing.name().replace('-', "_");
-        for (q, r) in [("length", m.length), ("radius", m.radius)] {
+        for (q, r) in [
+            ("length", m.length),
+            ("radius", m.radius),
+            ("face_radius", m.radius_face),
+        ] {
             if let Some(r) = r {
                 rep.metric(format!("taylor_rz_{name}_{q}_finest_mm"), r.finest * 1e3);
                 if let Some(p) = r.order {
@@ -128,6 +132,7 @@ fn refinement_md(rep: &mut CheckReport, models: &[ModelResult]) {
         for (q, r, reference) in [
             ("length", m.length, LENGTH_REF_MM),
             ("radius", m.radius, RADIUS_REF_MM),
+            ("face radius (reported)", m.radius_face, RADIUS_REF_MM),
         ] {
             let opt = |x: Option<f64>| x.map_or_else(|| "n/a".into(), fmt_num);
             rows_md.push(vec![
@@ -210,6 +215,8 @@ fn runs_table(runs: &[(Job, Row)]) -> Table {
         "length_mm",
         "radius_mm",
         "radius_moment_mm",
+        "radius_face_mm",
+        "lip_height_mm",
         "length_rel_err",
         "radius_rel_err",
         "energy_err",
@@ -234,6 +241,8 @@ fn runs_table(runs: &[(Job, Row)]) -> Table {
             num(r.length * 1e3),
             num(r.radius * 1e3),
             num(r.radius_moment * 1e3),
+            num(r.radius_face * 1e3),
+            num(r.lip_height * 1e3),
             num(rel_err(r.length, LENGTH_REF_MM)),
             num(rel_err(r.radius, RADIUS_REF_MM)),
             r.energy_err.into(),
@@ -265,6 +274,8 @@ fn runs_md(rep: &mut CheckReport, runs: &[(Job, Row)]) {
             f(r.length * 1e3),
             f(r.radius * 1e3),
             f(r.radius_moment * 1e3),
+            f(r.radius_face * 1e3),
+            f(r.lip_height * 1e3),
             fmt_num(r.energy_err),
             fmt_num(r.aspect_max),
             status,
@@ -281,6 +292,8 @@ fn runs_md(rep: &mut CheckReport, runs: &[(Job, Row)]) {
             "length (mm)",
             "radius (mm)",
             "moment radius (mm)",
+            "face radius (mm)",
+            "lip height (mm)",
             "energy err",
             "aspect max",
             "status",
