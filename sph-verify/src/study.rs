@@ -129,20 +129,22 @@ pub fn criteria_table(criteria: &[Criterion]) -> String {
     )
 }
 
-/// A quantity over resolutions refined by a constant ratio (here dx halved), its observed
-/// order and Richardson extrapolation from the three finest levels.
+/// A quantity over a sequence of resolutions (dx halved: [`Refinement::of`]; any increasing
+/// ladder: [`Refinement::of_resolutions`]), its observed order and Richardson extrapolation
+/// from the three finest levels.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Refinement {
     /// Value at the finest level.
     pub finest: f64,
     /// `|f_finest - f_previous| / |f_finest|`: the change over the last refinement.
     pub last_change: f64,
-    /// Observed order `p = log(|f1 - f2| / |f2 - f3|) / log(ratio)` from the three finest
-    /// levels, if they are monotone (otherwise no order exists).
+    /// Observed order from the three finest levels (at a constant ratio
+    /// `p = log(|f1 - f2| / |f2 - f3|) / log(ratio)`; negative when the changes grow), if they
+    /// are monotone (otherwise no order exists).
     pub order: Option<f64>,
-    /// Richardson estimate `f3 + (f3 - f2) / (ratio^p - 1)`, if the order exists and lies in
-    /// `[0.5, 4]` (outside it the levels are not in the asymptotic range and no estimate is
-    /// given).
+    /// Richardson estimate (at a constant ratio `f3 + (f3 - f2) / (ratio^p - 1)`), if the
+    /// order exists and lies in `[0.5, 4]` (outside it the levels are not in the asymptotic
+    /// range and no estimate is given).
     pub extrapolated: Option<f64>,
 }
 
@@ -178,13 +180,15 @@ impl Refinement {
     }
 
     /// From values at resolutions `ns` (e.g. `R0 / dx`, increasing, coarsest first) whose
-    /// ratios need not be constant (`2, 3, 4, 6, 8`; `10, 19, 38, 76`). With spacings
+    /// ratios need not be constant (`2, 3, 4, 6, 8`; `5, 10, 19, 38`). With spacings
     /// `h_k = 1 / n_k`, the observed order `p` solves
     /// `(f2 - f1) / (f3 - f2) = (h1^p - h2^p) / (h2^p - h3^p)` over the three finest levels
-    /// (bisection on `p` in `[0.05, 10]`; the right side grows with `p`), and the Richardson
-    /// estimate is `f3 + (f3 - f2) h3^p / (h2^p - h3^p)`; both reduce to [`Refinement::of`]'s
-    /// at a constant ratio. The same rules as there: no order unless the three finest levels
-    /// are monotone, no estimate unless `p` lies in `[0.5, 4]`. `None` with fewer than two
+    /// (bisection on `p` in `[-10, 10]`; the right side grows with `p`, and at `p = 0` it is
+    /// its limit `ln(h1 / h2) / ln(h2 / h3)`), and the Richardson estimate is
+    /// `f3 + (f3 - f2) h3^p / (h2^p - h3^p)`; both reduce to [`Refinement::of`]'s at a
+    /// constant ratio. A negative order means the changes grow (diverging). The same rules as
+    /// there: no order unless the three finest levels are monotone (and none outside
+    /// `[-10, 10]`), no estimate unless `p` lies in `[0.5, 4]`. `None` with fewer than two
     /// levels, a non-finite value or resolutions that do not increase.
     pub fn of_resolutions(values: &[f64], ns: &[f64]) -> Option<Self> {
         let n = values.len();
@@ -205,8 +209,14 @@ impl Refinement {
             let (h1, h2, h3) = (1.0 / ns[n - 3], 1.0 / ns[n - 2], 1.0 / ns[n - 1]);
             if d1 != 0.0 && d2 != 0.0 && d1.signum() == d2.signum() {
                 let target = d1 / d2;
-                let ratio_at = |p: f64| (h1.powf(p) - h2.powf(p)) / (h2.powf(p) - h3.powf(p));
-                let (mut lo, mut hi) = (0.05_f64, 10.0_f64);
+                let ratio_at = |p: f64| {
+                    if p.abs() < 1e-9 {
+                        (h1 / h2).ln() / (h2 / h3).ln()
+                    } else {
+                        (h1.powf(p) - h2.powf(p)) / (h2.powf(p) - h3.powf(p))
+                    }
+                };
+                let (mut lo, mut hi) = (-10.0_f64, 10.0_f64);
                 if (ratio_at(lo)..=ratio_at(hi)).contains(&target) {
                     for _ in 0..200 {
                         let mid = 0.5 * (lo + hi);
@@ -221,10 +231,6 @@ impl Refinement {
                     extrapolated = (0.5..=4.0)
                         .contains(&p)
                         .then(|| f3 + d2 * h3.powf(p) / (h2.powf(p) - h3.powf(p)));
-                } else {
-                    // Outside the bracket: an order below 0.05 or above 10, reported as the
-                    // bound it passes (no estimate either way).
-                    order = Some(if target < ratio_at(lo) { lo } else { hi });
                 }
             }
         }
@@ -275,6 +281,17 @@ mod tests {
             .order
             .is_none());
         assert!(Refinement::of_resolutions(&[1.0, 2.0], &[4.0, 4.0]).is_none());
+        // Growing changes (the 3D tensor radius 6.901, 7.017, 7.298 mm at 4, 6, 8): a negative
+        // order, as `of` gives at a constant ratio, and no estimate.
+        let r = Refinement::of_resolutions(&[6.901, 7.017, 7.298], &[4.0, 6.0, 8.0]).unwrap();
+        assert!(r.order.unwrap() < 0.0 && r.extrapolated.is_none(), "{r:?}");
+        let g = [1.0, 1.1, 1.4];
+        let a = Refinement::of(&g, 2.0).unwrap().order.unwrap();
+        let b = Refinement::of_resolutions(&g, &[1.0, 2.0, 4.0])
+            .unwrap()
+            .order
+            .unwrap();
+        assert!(a < 0.0 && (a - b).abs() < 1e-9, "{a} {b}");
     }
 
     #[test]

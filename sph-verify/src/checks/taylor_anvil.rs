@@ -516,7 +516,13 @@ mod tests {
         assert_eq!(rep.metrics.get("tensor_converged").copied(), Some(0.0));
         let change = rep.metrics["tensor_last_refinement_change"];
         assert!((change - 0.15 / 7.05).abs() < 1e-12, "{change}");
-        assert!(rep.verdict.contains("NOT converged"), "{}", rep.verdict);
+        assert!(
+            rep.verdict.contains(
+                "tensor refinement R0/dx = 3 to 4: length changes 0.00 %, radius 2.13 % (NOT converged"
+            ),
+            "{}",
+            rep.verdict
+        );
         // Radius 7.0, 7.15, 7.19 mm: last change 0.56 %, monotone: converged, passes.
         let rep = build_report(Tier::Standard, &plan, &ladder([7.0, 7.15, 7.19])).expect("report");
         assert!(rep.pass, "{}", rep.verdict);

@@ -521,7 +521,7 @@ fn criteria(plan: &Plan, runs: &[(Job, Row)], models: &[ModelResult]) -> Vec<Cri
         // difference is a finding.
         c.push(Criterion::new(
             w,
-            "rz_vs_3d_taylor_radius_rel_diff",
+            "rz_vs_3d_taylor_radius_moment_rel_diff",
             format!(
                 "|R_rz - R_3d| / R_3d (footprint second-moment radius, `radius_moment`), \
                  constant scalar, R0/dx = {n}"
@@ -766,7 +766,7 @@ mod tests {
         let m = model_results(&p, &runs);
         let c = criteria(&p, &runs, &m);
         let get = |k: &str| c.iter().find(|c| c.name == k).expect(k);
-        let r = get("rz_vs_3d_taylor_radius_rel_diff");
+        let r = get("rz_vs_3d_taylor_radius_moment_rel_diff");
         assert_eq!(r.weight, Weight::Required);
         assert!((r.value.unwrap() - 0.1 / 7.1).abs() < 1e-12 && r.met());
         let r = get("rz_vs_3d_taylor_radius_max_rel_diff");

@@ -144,7 +144,11 @@ pub(super) fn convergence_md(md: &mut String, rep: &mut CheckReport, seqs: &[Seq
                 smoothing_key(s.smoothing).into(),
                 q.replace('_', " "),
                 format!("{:?}", s.ns),
-                r.map_or_else(|| "incomplete".into(), |r| fmt_num(r.finest * 1e6)),
+                match r {
+                    Some(r) => fmt_num(r.finest * 1e6),
+                    None if s.ns.len() < 2 => "one level".into(),
+                    None => "incomplete".into(),
+                },
                 opt(r.and_then(|r| r.order)),
                 opt(r.and_then(|r| r.extrapolated).map(|e| e * 1e6)),
                 opt(r.map(|r| 100.0 * r.last_change)),

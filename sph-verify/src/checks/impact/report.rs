@@ -6,7 +6,7 @@
 use super::*;
 
 /// The runs that decide the verdict: failures by role and the energy-budget errors.
-struct Tally<'a> {
+pub(super) struct Tally<'a> {
     /// Runs that stopped early.
     failed: Vec<&'a Outcome>,
     /// Failed runs of the method under test (tensor/fpm).
@@ -20,7 +20,7 @@ struct Tally<'a> {
 }
 
 impl<'a> Tally<'a> {
-    fn of(runs: &'a [Outcome]) -> Self {
+    pub(super) fn of(runs: &'a [Outcome]) -> Self {
         let failed: Vec<&Outcome> = runs.iter().filter(|r| r.error.is_some()).collect();
         Tally {
             method_failed: failed.iter().copied().filter(|r| r.job.is_method()).collect(),
@@ -237,7 +237,11 @@ fn intro_md(md: &mut String, runs: &[Outcome], tally: &Tally) {
          **passes** when (1) every tensor/fpm run (2D and 3D, every speed, material and \
          resolution, with and without hourglass control) reaches its end time, (2) the \
          energy-budget error |E(t) - E(0)| / KE(0) of every run, at every output it reached, \
-         is below {ENERGY_TOL:e}, and (3) the Fig. 2 and Fig. 3 figures are written. A \
+         is below {ENERGY_TOL:e}, (3) the Fig. 2 and Fig. 3 figures are written, and (4) at \
+         the full tier, the tensor's geometry has converged (section *Convergence of the \
+         geometry*: crater depth, bar length and mushroom width of the main 2D runs within 2 % \
+         between the two finest resolutions; below the full tier the verdict is a smoke test \
+         and these are findings). A \
          baseline run (constant scalar smoothing, or the `none` correction) that stops on a \
          solver guard is a *finding*, not a failure of the check: the paper's claim is that \
          scalar smoothing breaks down at 800 m/s. Such runs are listed in the failed-runs \
@@ -1147,7 +1151,7 @@ fn resolution_plots(rep: &mut CheckReport, speeds: &[Speed], runs: &[Outcome]) -
 
 /// The pass criterion ([`pass_policy`]), the metric `figures_written`, the verdict line and, below the full tier, the
 /// smoke-test mark. `claims` = (held, of); `crit`: the convergence criteria.
-fn pass_and_verdict(
+pub(super) fn pass_and_verdict(
     rep: &mut CheckReport,
     tier: Tier,
     runs: &[Outcome],
@@ -1155,9 +1159,17 @@ fn pass_and_verdict(
     (held, claims): (usize, usize),
     crit: &[crate::study::Criterion],
 ) {
-    // Below the full tier there are no required criteria (`all_required_met` would be false).
+    // Below the full tier there are no required criteria (`all_required_met` would be false);
+    // at the full tier a plan without a two-level ladder has nothing to judge and fails.
     let unconverged = crate::study::unmet_required(crit);
-    let converged = unconverged.is_empty();
+    let has_required = crit.iter().any(|c| c.weight == crate::study::Weight::Required);
+    let converged = unconverged.is_empty() && (tier != Tier::Full || has_required);
+    let (above, unmeasured): (Vec<&crate::study::Criterion>, Vec<&crate::study::Criterion>) = crit
+        .iter()
+        .filter(|c| unconverged.contains(&c.name))
+        .partition(|c| c.value.is_some_and(f64::is_finite));
+    let names =
+        |v: &[&crate::study::Criterion]| v.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ");
     let figures_ok = ["fig3_v800", "fig2_v200"]
         .iter()
         .all(|f| rep.plots.iter().any(|p| p.name == *f));
@@ -1215,11 +1227,24 @@ fn pass_and_verdict(
             tally.e_bad.len()
         )
     } else if !converged {
-        format!(
-            "FAIL: tensor geometry not converged ({} above {} %); {base}",
-            unconverged.join(", "),
-            100.0 * convergence::CONV_TOL
-        )
+        let mut why = Vec::new();
+        if !above.is_empty() {
+            why.push(format!(
+                "{} above {} %",
+                names(&above),
+                100.0 * convergence::CONV_TOL
+            ));
+        }
+        if !unmeasured.is_empty() {
+            why.push(format!(
+                "{} not measured (a level missing or failed)",
+                names(&unmeasured)
+            ));
+        }
+        if !has_required {
+            why.push("no resolution ladder to judge".into());
+        }
+        format!("FAIL: tensor geometry not converged ({}); {base}", why.join("; "))
     } else {
         base
     };

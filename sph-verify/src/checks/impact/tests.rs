@@ -99,7 +99,8 @@ fn tiny_3d_run_completes_with_slice() {
 fn full_tier_requires_the_tensor_geometry_to_converge() {
     use super::convergence::{criteria, sequences, CONV_TOL};
     use crate::study::{all_required_met, Weight};
-    let plan = plan(Tier::Full);
+    let plan_of = plan;
+    let plan = plan_of(Tier::Full);
     let outcome = |job: Job, width: f64| {
         let m = ImpactMetrics {
             crater_depth: 10e-6,
@@ -126,7 +127,7 @@ fn full_tier_requires_the_tensor_geometry_to_converge() {
         }
     };
     // Mushroom width 100 (1 + 0.5 / N) um: the last change at N = 38 -> 76 (800 m/s) is
-    // about 0.65 %, within tolerance; with 1 + 5 / N it is about 5 %.
+    // about 0.65 %, within tolerance; with 1 + 5 / N it is about 6.2 %.
     let runs_with = |c: f64| -> Vec<Outcome> {
         jobs(&plan)
             .into_iter()
@@ -153,9 +154,36 @@ fn full_tier_requires_the_tensor_geometry_to_converge() {
     let runs = runs_with(5.0);
     let crit = criteria(Tier::Full, &sequences(&plan, &runs));
     assert!(!all_required_met(&crit), "an unconverged tensor width fails");
-    // Below the full tier the same numbers are findings.
-    let crit = criteria(Tier::Standard, &sequences(&plan, &runs));
-    assert!(crit.iter().all(|c| c.weight == Weight::Finding));
+    // The verdict: at the full tier it fails and names the criteria; at the standard tier
+    // (its own plan) the same kind of numbers are findings and the verdict a passed smoke test.
+    let verdict_of = |tier: Tier, runs: &[Outcome]| {
+        let crit = criteria(tier, &sequences(&plan_of(tier), runs));
+        let mut rep = CheckReport::new("impact", tier);
+        rep.plot("fig3_v800", "<svg/>");
+        rep.plot("fig2_v200", "<svg/>");
+        report::pass_and_verdict(&mut rep, tier, runs, &report::Tally::of(runs), (0, 0), &crit);
+        rep
+    };
+    let rep = verdict_of(Tier::Full, &runs);
+    assert!(!rep.pass && !rep.smoke, "{}", rep.verdict);
+    assert!(
+        rep.verdict.contains("v800_tensor_mushroom_width_last_change") && rep.verdict.contains("above 2 %"),
+        "{}",
+        rep.verdict
+    );
+    let standard = plan_of(Tier::Standard);
+    let std_runs: Vec<Outcome> = jobs(&standard)
+        .into_iter()
+        .filter(|j| j.dim == 2 && j.is_main())
+        .map(|j| {
+            let w = 100e-6 * (1.0 + 5.0 / j.n as f64);
+            outcome(j, w)
+        })
+        .collect();
+    let crit = criteria(Tier::Standard, &sequences(&standard, &std_runs));
+    assert!(!crit.is_empty() && crit.iter().all(|c| c.weight == Weight::Finding));
+    let rep = verdict_of(Tier::Standard, &std_runs);
+    assert!(rep.pass && rep.smoke, "{}", rep.verdict);
     // A missing finest tensor level: unmeasured, so the required criterion fails.
     let mut runs = runs_with(0.5);
     runs.retain(|r| !(r.job.n == 76 && r.job.smoothing == SmoothingKind::Tensor));

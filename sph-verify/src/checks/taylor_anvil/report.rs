@@ -46,7 +46,7 @@ pub(super) fn build_report(
     rep.metric("tensor_converged", if converged { 1.0 } else { 0.0 });
     rep.metric("finest_r0_over_dx", finest as f64);
     validation_md(&mut md, &target_lines, target_met);
-    caveats_md(&mut md, &mut rep, plan, runs, &failed, finest);
+    caveats_md(&mut md, &mut rep, plan, runs, &failed, (finest, converged));
 
     resolution_plots(&mut rep, plan, runs)?;
     final_shape_plot(&mut rep, runs);
@@ -478,6 +478,7 @@ fn convergence(
 ) -> bool {
     let mut converged = false;
     if ns.len() < 2 {
+        lines.push("convergence not measured (one resolution)".into());
         return false;
     }
     let levels: Vec<f64> = ns.iter().map(|&n| n as f64).collect();
@@ -502,8 +503,17 @@ fn convergence(
             Refinement::of_resolutions(&shapes.iter().map(|s| f(s) * 1e3).collect::<Vec<_>>(), &levels)
         };
         let (Some(l), Some(r)) = (of(|s| s.length), of(|s| s.radius)) else {
+            lines.push(format!(
+                "{key}: convergence not measured (a non-finite length or radius)"
+            ));
             continue;
         };
+        if !(l.last_change.is_finite() && r.last_change.is_finite()) {
+            lines.push(format!(
+                "{key}: convergence not measured (a zero length or radius)"
+            ));
+            continue;
+        }
         let change = l.last_change.max(r.last_change);
         rep.metric(format!("{key}_last_refinement_change"), change);
         for (q, x) in [("length", &l), ("radius", &r)] {
@@ -529,7 +539,7 @@ fn convergence(
             _ => "no order (not monotone)".into(),
         };
         lines.push(format!(
-            "{key} refinement R0/dx = {prev} to {finest}: length {:+.2} %, radius {:+.2} % \
+            "{key} refinement R0/dx = {prev} to {finest}: length changes {:.2} %, radius {:.2} % \
              ({}; length {}, radius {}){}",
             100.0 * l.last_change,
             100.0 * r.last_change,
@@ -624,14 +634,15 @@ fn last_change(plan: &Plan, runs: &[(Job, Outcome)], sm: SmoothingKind) -> Optio
     Some((a, b, (rb - ra) / RADIUS_REF_MM))
 }
 
-/// The "Caveats" paragraph: how much of the agreement the resolution can support.
+/// The "Caveats" paragraph: how much of the agreement the resolution can support
+/// (`converged`: the tensor's verdict of [`convergence`]).
 fn caveats_md(
     md: &mut String,
     rep: &mut CheckReport,
     plan: &Plan,
     runs: &[(Job, Outcome)],
     failed: &[Failed],
-    finest: usize,
+    (finest, converged): (usize, bool),
 ) {
     md.push_str("**Caveats.** ");
     let _ = write!(
@@ -667,23 +678,20 @@ fn caveats_md(
             }
         }
     }
-    // Converged here means: the tensor radius moved by less than 1 % of the reference over
-    // its last refinement.
-    md.push_str(
-        match last_change(plan, runs, SmoothingKind::Tensor).map(|(_, _, d)| d.abs()) {
-            Some(d) if d < 0.01 => {
-                "The tensor radius moved by less than 1 % over its last refinement; the length is \
-                 less sensitive to resolution than the radius.\n\n"
-            }
-            _ => {
-                "The tensor radius is not converged at the resolutions it can afford (it moved by \
-                 1 % or more over its last refinement): a \
-                 target met here is agreement at the finest affordable resolution, not a \
-                 converged validation; the length is less sensitive (the lattice's own t = 0 \
-                 length is 1.2 % short of L0 at R0/dx = 3 and 4).\n\n"
-            }
-        },
-    );
+    // The check's own rule (`convergence`) decides what this paragraph says.
+    md.push_str(if converged {
+        "The tensor's length and radius moved by at most 1 % over the last refinement, as the \
+         verdict requires. The ladder's last step is 4/3 (3 to 4, 6 to 8), not 2: for a first-order \
+         quantity a 1 % change over it leaves about 3 % to the limit, so quote `taylor_rz` \
+         for converged values.\n\n"
+    } else {
+        "The tensor run is not converged at the resolutions it can afford (its length or \
+         radius moved by more than 1 % over the last refinement, or a level did not \
+         complete), so the check fails whatever the finest run's error: agreement at the \
+         finest affordable resolution is not a converged validation. The length is less \
+         sensitive than the radius (the lattice's own t = 0 length is 1.2 % short of L0 at \
+         R0/dx = 3 and 4). The converged Taylor bar is check `taylor_rz`.\n\n"
+    });
 }
 
 /// The caveat sentences on what the choice of radius measure (and the slab) does to the

@@ -92,7 +92,7 @@ fn model_metrics(rep: &mut CheckReport, models: &[ModelResult]) {
         for (q, r) in [
             ("length", m.length),
             ("radius", m.radius),
-            ("face_radius", m.radius_face),
+            ("radius_face", m.radius_face),
         ] {
             if let Some(r) = r {
                 rep.metric(format!("taylor_rz_{name}_{q}_finest_mm"), r.finest * 1e3);
