@@ -459,6 +459,9 @@ fn plan_dim<const D: usize>(scene: &Scene) -> Result<String, String> {
             b.mass_scale
         );
     }
+    for w in volume_warnings(&scene.name, scene.discretisation.dx, &scene.body_volumes(&init)) {
+        let _ = writeln!(s, "  {w}");
+    }
     let fields = solver.state.fields.describe();
     if fields.is_empty() {
         let _ = writeln!(s, "  (none)");
@@ -634,6 +637,9 @@ fn prepare<const D: usize>(
         Ok(b) => b,
         Err(e) => return Err(out.discard(e)),
     };
+    for w in &meta.warnings {
+        eprintln!("{w}");
+    }
     let mut series = match open_measures(&out.results.dir, scene, D, meta.probes.is_empty()) {
         Ok((bodies, probes, profiles)) => SeriesSet {
             main,
@@ -863,10 +869,48 @@ impl Outputs {
     }
 }
 
+/// A body whose lattice misses its shape's volume by more than this fraction is warned about
+/// (METHOD.md §14.5): its masses were scaled by that much, or (masses = "lattice") its mass
+/// is that far off.
+pub const VOLUME_WARN_FRACTION: f64 = 0.05;
+
+/// The warnings on the bodies' geometry: one per body whose lattice volume misses the nominal
+/// volume by more than [`VOLUME_WARN_FRACTION`], naming the body, the miss, what was done
+/// with the masses and the spacing.
+fn volume_warnings(scene: &str, dx: f64, volumes: &[sph_core::scene::BodyVolume]) -> Vec<String> {
+    volumes
+        .iter()
+        .filter_map(|b| {
+            let d = b.rel_diff()?;
+            (d.abs() > VOLUME_WARN_FRACTION).then(|| {
+                let masses = if b.mass_scale != 1.0 {
+                    format!(
+                        "its particle masses are scaled by {:.4} to the nominal volume",
+                        b.mass_scale
+                    )
+                } else {
+                    format!("it keeps lattice masses, so its mass is {:+.1} % off", 100.0 * d)
+                };
+                format!(
+                    "warning: {scene}: body `{}`: the lattice fills {:+.1} % of its nominal volume \
+                     at dx = {dx:e} m (above {} %): {masses}; the shape is under-resolved, \
+                     refine dx",
+                    b.name,
+                    100.0 * d,
+                    100.0 * VOLUME_WARN_FRACTION
+                )
+            })
+        })
+        .collect()
+}
+
 /// What the run's outputs name besides the solver: the bodies' volumes (metrics.json), the
 /// bodies' axes and names, the probe particles.
 struct RunMeta {
     bodies: Vec<serde_json::Value>,
+    /// Warnings on the bodies' geometry ([`volume_warnings`]), printed at the start of the
+    /// run and kept in metrics.json.
+    warnings: Vec<String>,
     axes: BodyAxes,
     body_names: Vec<String>,
     probes: Vec<ProbeParticle>,
@@ -882,8 +926,9 @@ fn build<const D: usize>(scene: &Scene) -> Result<(Solver<D>, RunMeta), String> 
         .filter_map(|p| nearest_particle(&init.particles, &p.name, &p.point))
         .collect();
     let body_names = init.body_names.clone();
-    let bodies: Vec<serde_json::Value> = scene
-        .body_volumes(&init)
+    let volumes = scene.body_volumes(&init);
+    let warnings = volume_warnings(&scene.name, scene.discretisation.dx, &volumes);
+    let bodies: Vec<serde_json::Value> = volumes
         .iter()
         .map(|b| {
             serde_json::json!({
@@ -902,6 +947,7 @@ fn build<const D: usize>(scene: &Scene) -> Result<(Solver<D>, RunMeta), String> 
         s,
         RunMeta {
             bodies,
+            warnings,
             axes,
             body_names,
             probes,
@@ -1199,6 +1245,7 @@ fn metrics_value<const D: usize>(
         "plan": solver.plan_description(),
         "geometry": format!("{:?}", scene.geometry).to_lowercase(),
         "bodies": meta.bodies,
+        "warnings": meta.warnings,
         "measures": measures_summary(&fs::read_to_string(results_dir.join("bodies.csv")).unwrap_or_default()),
         "probes": meta.probes.iter().map(|p| serde_json::json!({"name": p.name, "id": p.id, "offset": p.offset})).collect::<Vec<_>>(),
         "restarted_from": sum.restarted,

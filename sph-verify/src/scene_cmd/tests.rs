@@ -240,3 +240,52 @@ fn particle_scale_noise_is_warned_without_stabilisation() {
     assert!(m["velocity_noise_ratio_max"].is_null(), "{m}");
     let _ = fs::remove_dir_all(&dir);
 }
+
+/// Regression (a 1.4 dx thick body was scaled by about 40 % without a word): a body whose
+/// lattice misses its shape's volume by more than 5 % is warned about, naming the body, the
+/// miss and what was done with the masses; a well-resolved body is not.
+#[test]
+fn under_resolved_body_volume_is_warned() {
+    let scene_of = |radius: f64, masses: &str| {
+        let text = format!(
+            r#"
+[scene]
+name = "disk"
+dimension = 2
+[discretisation]
+dx = 1e-3
+lattice = "square"
+h_over_dx = 1.3
+smoothing = "constant-scalar"
+correction = "fpm"
+[time]
+end = 1e-9
+[[materials]]
+name = "steel"
+preset = "steel-mie-gruneisen"
+[[bodies]]
+name = "blob"
+material = "steel"
+masses = "{masses}"
+shapes = [ {{ type = "disk", centre = [0.0, 0.0], radius = {radius} }} ]
+"#
+        );
+        Scene::from_toml_str(&text, "disk.toml").expect("scene")
+    };
+    let warnings = |s: &Scene| {
+        let (_, init) = build_solver::<2>(s, solver_config(s)).expect("build");
+        volume_warnings(&s.name, s.discretisation.dx, &s.body_volumes(&init))
+    };
+    // A disk 2.2 dx across: the lattice misses the circle by far more than 5 %.
+    let w = warnings(&scene_of(1.1e-3, "nominal"));
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].contains("body `blob`") && w[0].contains("masses are scaled by"),
+        "{}",
+        w[0]
+    );
+    let w = warnings(&scene_of(1.1e-3, "lattice"));
+    assert!(w.len() == 1 && w[0].contains("keeps lattice masses"), "{w:?}");
+    // 40 dx across: within 5 %.
+    assert!(warnings(&scene_of(20e-3, "nominal")).is_empty());
+}
