@@ -28,6 +28,17 @@ pub struct ImpactGeometry<const D: usize> {
     pub bar_radius: f64,
 }
 
+/// A geometry metric of [`ImpactMetrics`]: name and accessor (m).
+pub type GeometryMetric = (&'static str, fn(&ImpactMetrics) -> f64);
+
+/// The geometry metrics whose convergence the impact checks judge (`impact`, `impact_rz`):
+/// crater depth, bar length, mushroom width.
+pub const GEOMETRY_METRICS: [GeometryMetric; 3] = [
+    ("crater_depth", |m| m.crater_depth),
+    ("bar_length", |m| m.bar_length),
+    ("mushroom_width", |m| m.mushroom_width),
+];
+
 /// Metrics of one state.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct ImpactMetrics {

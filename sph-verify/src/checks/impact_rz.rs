@@ -322,15 +322,8 @@ pub fn run_scene(scene: &Scene, job: &Job, row: &mut Row) {
     }
 }
 
-/// A metric of [`ImpactMetrics`], m.
-type Metric = fn(&ImpactMetrics) -> f64;
-
 /// The geometry metrics refined (name, value).
-const GEOMETRY: [(&str, Metric); 3] = [
-    ("crater_depth", |m| m.crater_depth),
-    ("bar_length", |m| m.bar_length),
-    ("mushroom_width", |m| m.mushroom_width),
-];
+use crate::impact_metrics::GEOMETRY_METRICS as GEOMETRY;
 
 /// The refinement of one speed and smoothing: per geometry metric (in [`GEOMETRY`] order),
 /// `None` if a level failed.

@@ -444,7 +444,8 @@ fn plan_dim<const D: usize>(scene: &Scene) -> Result<String, String> {
          rho0){per}; masses scaled to the nominal volume unless the body says masses = \
          \"lattice\" (METHOD.md §14.5):"
     );
-    for b in scene.body_volumes(&init) {
+    let volumes = scene.body_volumes(&init);
+    for b in &volumes {
         let _ = writeln!(
             s,
             "  {}: nominal {}, lattice {:.6e} ({}), filled {:.6e}, mass {:.6e} kg, mass scale {}",
@@ -459,7 +460,7 @@ fn plan_dim<const D: usize>(scene: &Scene) -> Result<String, String> {
             b.mass_scale
         );
     }
-    for w in volume_warnings(&scene.name, scene.discretisation.dx, &scene.body_volumes(&init)) {
+    for w in volume_warnings(&scene.name, scene.discretisation.dx, &volumes) {
         let _ = writeln!(s, "  {w}");
     }
     let fields = solver.state.fields.describe();

@@ -14,15 +14,8 @@ use crate::study::{Criterion, Refinement, Weight};
 /// same bound as check `impact_rz`).
 pub const CONV_TOL: f64 = 0.02;
 
-/// A geometry metric: name and accessor (m).
-type Metric = (&'static str, fn(&ImpactMetrics) -> f64);
-
-/// The geometry metrics judged.
-const GEOMETRY: [Metric; 3] = [
-    ("crater_depth", |m| m.crater_depth),
-    ("bar_length", |m| m.bar_length),
-    ("mushroom_width", |m| m.mushroom_width),
-];
+/// The geometry metrics judged (shared with `impact_rz`).
+use crate::impact_metrics::GEOMETRY_METRICS as GEOMETRY;
 
 /// One refinement sequence: speed, smoothing, resolutions, and per geometry metric its
 /// refinement (`None` if a level is missing, failed before the figure time, or fewer than two
