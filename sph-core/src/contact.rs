@@ -11,7 +11,10 @@
 //!   material over one spacing; `kappa` is `ContactSettings::penalty`). No tension can cross
 //!   the interface, so bodies can separate and rebound.
 //! * A rigid frictionless wall (Taylor anvil): particles closer than `l/2` to the plane feel
-//!   `U = k/2 (l/2 - d)^2` along its normal, `k = kappa rho c^2 l^(D-2)`.
+//!   `U = k/2 (l/2 - d)^2` along its normal, `k = kappa rho c^2 l^(D-2)`. A *sliding* wall
+//!   (METHOD.md §11.3) also holds the particles that start within one spacing of it (the
+//!   contact face) on the plane for the whole run: their normal velocity is zero, they slide
+//!   freely along it and never separate (`solver/packages/sliding.rs`).
 //!
 //! The integrator books the work of these forces (`(dt/2) v_bar . F` per half kick) as
 //! boundary work, so `kinetic + internal - boundary work` stays exact to round-off; the
@@ -33,6 +36,9 @@ pub struct Wall<const D: usize> {
     pub point: Vect<D>,
     /// Unit normal pointing into the material side.
     pub normal: Vect<D>,
+    /// Hold the particles that start within one spacing of the plane on it (zero normal
+    /// velocity, free tangential motion, no separation); the penalty acts on the others.
+    pub sliding: bool,
 }
 
 /// Keep only pairs whose two particles belong to the same body; rebuilds the transpose.
@@ -113,17 +119,22 @@ pub fn add_pair_penalty<const D: usize>(
     energy
 }
 
-/// Add the wall penalty forces to `force`; returns the stored potential energy.
+/// Add the wall penalty forces to `force` on the particles not `held` on a sliding wall
+/// (`held[i]` some; an empty slice holds none); returns the stored potential energy.
 pub fn add_wall_penalty<const D: usize>(
     walls: &[Wall<D>],
     x: &[Vect<D>],
     spacing: &[f64],
     k: &[f64],
+    held: &[Option<Vect<D>>],
     force: &mut [Vect<D>],
 ) -> f64 {
     let mut energy = 0.0;
     for w in walls {
         for i in 0..x.len() {
+            if held.get(i).is_some_and(|h| h.is_some()) {
+                continue;
+            }
             let d = (x[i] - w.point).dot(&w.normal);
             let reach = 0.5 * spacing[i];
             if d < reach {

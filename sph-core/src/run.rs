@@ -64,6 +64,7 @@ pub fn build_solver_with<const D: usize>(
         .map(|w| Wall {
             point: Vect::<D>::from_fn(|k, _| w.point[k]),
             normal: Vect::<D>::from_fn(|k, _| w.normal[k]),
+            sliding: w.sliding,
         })
         .collect();
     let mut solver = Solver::new(state, init.materials.clone(), init.domain, config)?;

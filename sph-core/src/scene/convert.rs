@@ -396,21 +396,29 @@ impl Ctx<'_> {
             });
         }
 
-        let walls = raw
-            .walls
-            .into_iter()
-            .map(|w| {
-                let mut normal = w.normal;
-                let n = normal.iter().map(|c| c * c).sum::<f64>().sqrt();
-                if n > 0.0 && n.is_finite() {
-                    normal.iter_mut().for_each(|c| *c /= n);
+        let mut walls = Vec::with_capacity(raw.walls.len());
+        for (i, w) in raw.walls.into_iter().enumerate() {
+            let mut normal = w.normal;
+            let n = normal.iter().map(|c| c * c).sum::<f64>().sqrt();
+            if n > 0.0 && n.is_finite() {
+                normal.iter_mut().for_each(|c| *c /= n);
+            }
+            let sliding = match w.kind.as_deref() {
+                None | Some("penalty") => false,
+                Some("sliding") => true,
+                Some(other) => {
+                    return Err(self.err(
+                        format!("walls[{i}].kind"),
+                        format!("must be \"penalty\" or \"sliding\", got \"{other}\""),
+                    ))
                 }
-                Wall {
-                    point: w.point,
-                    normal,
-                }
-            })
-            .collect();
+            };
+            walls.push(Wall {
+                point: w.point,
+                normal,
+                sliding,
+            });
+        }
 
         let output = match raw.output {
             None => Output::default(),
@@ -567,6 +575,24 @@ mod tests {
             assert_eq!(e.field, "stabilisation.reset_strain", "{e}");
             assert!(e.reason.contains(reason), "{e}");
         }
+    }
+
+    /// A wall is a penalty wall unless it says `kind = "sliding"`; another kind names the
+    /// field.
+    #[test]
+    fn wall_kind_option() {
+        assert!(!parse(BASE).unwrap().walls[0].sliding);
+        let with = |k: &str| {
+            parse(&edit(
+                "normal = [0.0, 2.0]",
+                &format!("normal = [0.0, 2.0]\nkind = {k}"),
+            ))
+        };
+        assert!(with("\"sliding\"").unwrap().walls[0].sliding);
+        assert!(!with("\"penalty\"").unwrap().walls[0].sliding);
+        let e = with("\"sticky\"").unwrap_err();
+        assert_eq!(e.field, "walls[0].kind", "{e}");
+        assert!(e.reason.contains("sliding"), "{e}");
     }
 
     /// `[output] checkpoint_every` is off by default, read as given, and must be positive.

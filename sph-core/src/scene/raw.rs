@@ -192,6 +192,7 @@ pub(super) struct RawGroup {
 pub(super) struct RawWall {
     pub(super) point: Vec<f64>,
     pub(super) normal: Vec<f64>,
+    pub(super) kind: Option<String>,
 }
 
 #[derive(Deserialize)]

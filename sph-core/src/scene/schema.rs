@@ -335,6 +335,12 @@ pub struct Wall {
     /// `normal`: unit normal pointing into the material side (normalised on load). No particle
     /// may start behind the wall; the normal must be perpendicular to periodic axes.
     pub normal: Vec<f64>,
+    /// `kind = "sliding"` (default `"penalty"`): the particles that start within one spacing
+    /// of the plane (the contact face) are held on it for the whole run, sliding freely
+    /// along it (zero normal velocity from the start, no separation): the frictionless
+    /// `u_n = 0` face of the finite-element Taylor references (METHOD.md §11.3). The penalty
+    /// acts on every other particle.
+    pub sliding: bool,
 }
 
 /// A `[[probes]]` entry: a material point whose particle's history `sph-verify scene` writes

@@ -206,6 +206,8 @@ pub struct Solver<const D: usize> {
     v_half: Vec<Vect<D>>,
     had_neighbours: Vec<bool>,
     prescribed: Option<FieldId<Option<Vect<D>>>>,
+    /// Particles held on a sliding wall: the normal they may not move along.
+    held: Option<FieldId<Option<Vect<D>>>>,
     dt0: Option<f64>,
     /// Last time step.
     pub dt_last: f64,
@@ -265,6 +267,7 @@ impl<const D: usize> Solver<D> {
             p.register(&mut state, &materials, &domain);
         }
         let prescribed = packages::prescribed::Prescribed::field(&state);
+        let held = packages::sliding::Sliding::field(&state);
         let skin = config.neighbour_skin;
         let fixed = matches!(config.smoothing, SmoothingModel::ConstantScalar);
         let mut solver = Self {
@@ -298,6 +301,7 @@ impl<const D: usize> Solver<D> {
             v_half: Vec::new(),
             had_neighbours: vec![],
             prescribed,
+            held,
             dt0: None,
             dt_last: 0.0,
             fallbacks_total: 0,
@@ -375,10 +379,26 @@ impl<const D: usize> Solver<D> {
         let contact = self.full_nl.is_some();
         let mut all = self.walls().to_vec();
         all.extend(walls);
+        let axi = self.config.geometry == Geometry::Axisymmetric;
+        let sliding = packages::sliding::Sliding::hold(&mut self.state, &all, axi);
         let pen = packages::penalty::Penalties::new(contact, all, self.config.contact_penalty);
         match self.plan.packages.iter().position(|p| p.name() == "penalties") {
             Some(k) => self.plan.packages[k] = Box::new(pen),
             None => self.plan.packages.push(Box::new(pen)),
+        }
+        if let Some(sl) = sliding {
+            // The held particles lost their normal velocity: the rates, the energy scale
+            // and the forces below start from the held state.
+            self.held = packages::sliding::Sliding::field(&self.state);
+            match self.plan.packages.iter().position(|p| p.name() == "sliding") {
+                Some(k) => self.plan.packages[k] = Box::new(sl),
+                None => self.plan.packages.push(Box::new(sl)),
+            }
+            let v = std::mem::take(&mut self.state.particles.v);
+            self.op.velocity_gradient(&v, &mut self.l_cur);
+            self.state.particles.v = v;
+            self.update_hoop_cur();
+            self.init_energy_guard();
         }
         if contact {
             let full = self.full_nl.take();
@@ -596,27 +616,34 @@ impl<const D: usize> Solver<D> {
     }
 
     /// A half kick `v += (dt/2) F/m` for free particles (prescribed ones keep their
-    /// velocity); returns the boundary work: that of the external (penalty) forces on free
-    /// particles, `(dt/2) v_bar . F_ext` with `v_bar = v + (dt/4) F/m` booked before the
-    /// kick, and that of the prescribed particles, `-(dt/2) sum_prescribed v . (F - F_ext)`.
+    /// velocity; held ones, on a sliding wall, take only the force's part along the wall);
+    /// returns the boundary work: that of the external (penalty) forces on free particles,
+    /// `(dt/2) v_bar . F_ext` with `v_bar = v + (dt/4) F/m` booked before the kick, and that
+    /// of the prescribed particles, `-(dt/2) sum_prescribed v . (F - F_ext)`. The wall's
+    /// reaction on a held particle is normal to its velocity and does no work.
     fn half_kick(&mut self, dt: f64) -> f64 {
         let f_ext = self.plan.packages.iter().find_map(|p| p.external_force());
         let pres = self.prescribed.map(|id| &self.state.fields.get(id)[..]);
+        let held = self.held.map(|id| &self.state.fields.get(id)[..]);
         let p = &mut self.state.particles;
         let force = &self.force;
         let free = |i: usize| pres.is_none_or(|pr| pr[i].is_none());
+        let acting = |i: usize| match held.and_then(|h| h[i]) {
+            Some(n) => packages::sliding::tangential(force[i], &n),
+            None => force[i],
+        };
         let mut w_ext = 0.0;
         if let Some(fe) = f_ext {
             for i in 0..p.len() {
                 if free(i) && fe[i] != Vect::<D>::zeros() {
-                    let vbar = p.v[i] + force[i] * (0.25 * dt / p.m[i]);
+                    let vbar = p.v[i] + acting(i) * (0.25 * dt / p.m[i]);
                     w_ext += 0.5 * dt * vbar.dot(&fe[i]);
                 }
             }
         }
         p.v.par_iter_mut().zip(&p.m).enumerate().for_each(|(i, (v, m))| {
             if free(i) {
-                *v += force[i] * (0.5 * dt / m);
+                *v += acting(i) * (0.5 * dt / m);
             }
         });
         match pres {

@@ -304,6 +304,7 @@ fn rigid_wall_reflects_a_block_and_books_its_work() {
     let wall = Wall {
         point: Vect::<2>::zeros(),
         normal: Vect::<2>::new(0.0, 2.0),
+        sliding: false,
     };
     let mut s = Solver::new(State::new(p, vec![None; n]), vec![mat], Domain::open(), cfg)
         .unwrap()

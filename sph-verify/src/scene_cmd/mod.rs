@@ -430,10 +430,6 @@ fn plan_dim<const D: usize>(scene: &Scene) -> Result<String, String> {
     for line in solver.plan_description() {
         let _ = writeln!(s, "  {line}");
     }
-    let _ = writeln!(
-        s,
-        "registered per-particle fields (besides x, v, m, rho, g, ids and u):"
-    );
     let per = match scene.geometry {
         sph_core::solver::Geometry::Axisymmetric => " per radian",
         sph_core::solver::Geometry::Cartesian => "",
@@ -463,6 +459,10 @@ fn plan_dim<const D: usize>(scene: &Scene) -> Result<String, String> {
     for w in volume_warnings(&scene.name, scene.discretisation.dx, &volumes) {
         let _ = writeln!(s, "  {w}");
     }
+    let _ = writeln!(
+        s,
+        "registered per-particle fields (besides x, v, m, rho, g, ids and u):"
+    );
     let fields = solver.state.fields.describe();
     if fields.is_empty() {
         let _ = writeln!(s, "  (none)");

@@ -117,6 +117,7 @@ fn rz_taylor_bar_conserves_energy_to_round_off() {
         let wall = crate::contact::Wall {
             point: Vect::<2>::zeros(),
             normal: Vect::<2>::new(0.0, 1.0),
+            sliding: false,
         };
         let mut s = solver(p, mat.clone(), Domain::open(), cfg)
             .with_walls(vec![wall])
@@ -141,6 +142,70 @@ fn rz_taylor_bar_conserves_energy_to_round_off() {
         let r_max = s.state.particles.x.iter().map(|x| x[0]).fold(0.0, f64::max);
         assert!(r_max > 8.0 * dx, "no mushroom: r_max = {r_max}");
     }
+}
+
+/// The same bar on a sliding wall (METHOD.md §11.3): the contact face is held on the wall
+/// (its particles keep their height and zero axial velocity from the start) and slides out
+/// along it, and the energy budget still closes to round-off (the hold books no boundary
+/// work).
+#[test]
+fn rz_bar_on_a_sliding_wall_keeps_its_face_on_the_wall() {
+    let mat = material::copper_taylor();
+    let dx = 0.4e-3;
+    let p = cylinder(
+        8,
+        30,
+        dx,
+        &mat,
+        |_, _| mat.rho0,
+        |_, _| Vect::<2>::new(0.0, -227.0),
+    );
+    let face: Vec<u32> = (0..p.len())
+        .filter(|&i| p.x[i][1] < dx)
+        .map(|i| p.id[i])
+        .collect();
+    assert_eq!(face.len(), 8);
+    let cfg = SolverConfig {
+        viscosity: Some(Viscosity {
+            linear: 0.5,
+            quadratic: 1.0,
+        }),
+        ..rz_config(SmoothingModel::ConstantScalar)
+    };
+    let wall = crate::contact::Wall {
+        point: Vect::<2>::zeros(),
+        normal: Vect::<2>::new(0.0, 1.0),
+        sliding: true,
+    };
+    let mut s = solver(p, mat.clone(), Domain::open(), cfg)
+        .with_walls(vec![wall])
+        .unwrap();
+    assert!(s.plan.has("sliding"));
+    let d0 = s.diagnostics();
+    let mut worst: f64 = 0.0;
+    for _ in 0..300 {
+        s.step().unwrap();
+        let d = s.diagnostics();
+        worst = worst.max((d.total - d0.total).abs() / d0.kinetic);
+    }
+    let d = s.diagnostics();
+    assert!(worst < 1e-12, "energy error {worst:e}");
+    assert!(d.eps_p_max > 0.1 && d.kinetic < 0.9 * d0.kinetic);
+    // The boundary work is only the penalty's on particles that fold onto the wall later:
+    // the hold itself books none.
+    assert!(
+        s.state.boundary_work.abs() < 0.01 * d0.kinetic,
+        "{}",
+        s.state.boundary_work
+    );
+    let st = &s.state.particles;
+    let held: Vec<usize> = (0..st.len()).filter(|&i| face.contains(&st.id[i])).collect();
+    for &i in &held {
+        assert_eq!(st.x[i][1], 0.5 * dx, "held particle {} left the wall", st.id[i]);
+        assert_eq!(st.v[i][1], 0.0);
+    }
+    let r_face = held.iter().map(|&i| st.x[i][0]).fold(0.0, f64::max);
+    assert!(r_face > 9.0 * dx, "the face did not slide out: r = {r_face}");
 }
 
 #[test]

@@ -103,7 +103,8 @@ fn run_and_restart(text: &str, at: u64) -> (Solver<2>, Solver<2>) {
 
 /// A run restored from a checkpoint is bit-identical to the uninterrupted one, with 1 and 2
 /// threads, for a plastic tensor impact with viscosity, one with hourglass control and
-/// separable contact, and one onto a rigid wall, in plane strain and in RZ.
+/// separable contact, and one onto a rigid wall, in plane strain and in RZ (and in RZ with
+/// the face held on a sliding wall).
 #[test]
 fn restart_is_bit_identical_to_the_uninterrupted_run() {
     let cases = [
@@ -114,6 +115,11 @@ fn restart_is_bit_identical_to_the_uninterrupted_run() {
         ),
         ("rigid wall", on_wall()),
         ("rz rigid wall", rz_on_wall()),
+        // The held face's field is restored with the rest of the state.
+        (
+            "rz sliding face",
+            rz_on_wall().replace("min = [0.0, 2e-6]", "min = [0.0, 0.0]") + "kind = \"sliding\"\n",
+        ),
         // A pressure that depends on u: the end-of-step forces saw the internal energy
         // between the two halves of the energy update (`Solver::u_forces`).
         (
@@ -132,6 +138,12 @@ fn restart_is_bit_identical_to_the_uninterrupted_run() {
                 assert_eq!(bits(&a), bits(&b), "{what}, {threads} thread(s)");
                 let d = a.diagnostics();
                 assert!(d.eps_p_max > 0.0, "{what}: the run is plastic");
+                if what.contains("sliding") {
+                    assert!(
+                        a.plan.has("sliding") && b.plan.has("sliding"),
+                        "{what}: face held"
+                    );
+                }
                 if what.starts_with("hourglass") {
                     assert!(d.hourglass_energy > 0.0, "{what}: hourglass control acts");
                 }

@@ -17,11 +17,13 @@
 //! | [`hourglass::Hourglass`] | reference pair data | forces, power, heating |
 //! | [`penalty::Penalties`] | contact pairs, wall list, external force | forces, boundary work |
 //! | [`prescribed::Prescribed`] | `prescribed_velocity` (state) | kick mask, boundary work |
+//! | [`sliding::Sliding`] | `held_normal` (state) | kick projection (sliding walls) |
 
 pub mod eos;
 pub mod hourglass;
 pub mod penalty;
 pub mod prescribed;
+pub mod sliding;
 pub mod smoothing;
 pub mod strength;
 pub mod viscosity;

@@ -32,6 +32,7 @@ impl<const D: usize> Penalties<D> {
             .map(|w| Wall {
                 point: w.point,
                 normal: w.normal.normalize(),
+                ..w
             })
             .collect();
         Self {
@@ -49,7 +50,7 @@ impl<const D: usize> Penalties<D> {
 
 /// Particle spacing `l = V^(1/D)`, `V = m / rho`; in RZ `l = (V / r)^(1/2)`, from the
 /// meridional area of the per-radian volume.
-fn spacing_of<const D: usize>(state: &State<D>, i: usize, axisymmetric: bool) -> f64 {
+pub(super) fn spacing_of<const D: usize>(state: &State<D>, i: usize, axisymmetric: bool) -> f64 {
     let p = &state.particles;
     let v = p.m[i] / p.rho[i];
     if axisymmetric {
@@ -134,8 +135,18 @@ impl<const D: usize> Package<D> for Penalties<D> {
             );
         }
         if !self.walls.is_empty() {
-            e +=
-                contact::add_wall_penalty(&self.walls, &p.x, &self.spacing, &self.stiffness, &mut self.f_ext);
+            let held = state
+                .fields
+                .values::<Option<Vect<D>>>(super::sliding::HELD_NORMAL)
+                .map_or(&[][..], |h| &h[..]);
+            e += contact::add_wall_penalty(
+                &self.walls,
+                &p.x,
+                &self.spacing,
+                &self.stiffness,
+                held,
+                &mut self.f_ext,
+            );
         }
         self.energy = e;
         for (f, fe) in force.iter_mut().zip(&self.f_ext) {
