@@ -206,8 +206,8 @@ pub struct Solver<const D: usize> {
     v_half: Vec<Vect<D>>,
     had_neighbours: Vec<bool>,
     prescribed: Option<FieldId<Option<Vect<D>>>>,
-    /// Particles held on a sliding wall: the normal they may not move along.
-    held: Option<FieldId<Option<Vect<D>>>>,
+    /// Face particles of a sliding wall: its normal and whether they are held yet.
+    face: Option<FieldId<packages::sliding::Face<D>>>,
     dt0: Option<f64>,
     /// Last time step.
     pub dt_last: f64,
@@ -267,7 +267,7 @@ impl<const D: usize> Solver<D> {
             p.register(&mut state, &materials, &domain);
         }
         let prescribed = packages::prescribed::Prescribed::field(&state);
-        let held = packages::sliding::Sliding::field(&state);
+        let face = packages::sliding::Sliding::field(&state);
         let skin = config.neighbour_skin;
         let fixed = matches!(config.smoothing, SmoothingModel::ConstantScalar);
         let mut solver = Self {
@@ -301,7 +301,7 @@ impl<const D: usize> Solver<D> {
             v_half: Vec::new(),
             had_neighbours: vec![],
             prescribed,
-            held,
+            face,
             dt0: None,
             dt_last: 0.0,
             fallbacks_total: 0,
@@ -380,25 +380,18 @@ impl<const D: usize> Solver<D> {
         let mut all = self.walls().to_vec();
         all.extend(walls);
         let axi = self.config.geometry == Geometry::Axisymmetric;
-        let sliding = packages::sliding::Sliding::hold(&mut self.state, &all, axi);
+        let sliding = packages::sliding::Sliding::mark(&mut self.state, &all, axi);
         let pen = packages::penalty::Penalties::new(contact, all, self.config.contact_penalty);
         match self.plan.packages.iter().position(|p| p.name() == "penalties") {
             Some(k) => self.plan.packages[k] = Box::new(pen),
             None => self.plan.packages.push(Box::new(pen)),
         }
         if let Some(sl) = sliding {
-            // The held particles lost their normal velocity: the rates, the energy scale
-            // and the forces below start from the held state.
-            self.held = packages::sliding::Sliding::field(&self.state);
+            self.face = packages::sliding::Sliding::field(&self.state);
             match self.plan.packages.iter().position(|p| p.name() == "sliding") {
                 Some(k) => self.plan.packages[k] = Box::new(sl),
                 None => self.plan.packages.push(Box::new(sl)),
             }
-            let v = std::mem::take(&mut self.state.particles.v);
-            self.op.velocity_gradient(&v, &mut self.l_cur);
-            self.state.particles.v = v;
-            self.update_hoop_cur();
-            self.init_energy_guard();
         }
         if contact {
             let full = self.full_nl.take();
@@ -616,36 +609,74 @@ impl<const D: usize> Solver<D> {
     }
 
     /// A half kick `v += (dt/2) F/m` for free particles (prescribed ones keep their
-    /// velocity; held ones, on a sliding wall, take only the force's part along the wall);
-    /// returns the boundary work: that of the external (penalty) forces on free particles,
-    /// `(dt/2) v_bar . F_ext` with `v_bar = v + (dt/4) F/m` booked before the kick, and that
-    /// of the prescribed particles, `-(dt/2) sum_prescribed v . (F - F_ext)`. The wall's
-    /// reaction on a held particle is normal to its velocity and does no work.
+    /// velocity; the face particles of a sliding wall take the force of
+    /// [`packages::sliding::acting_force`]); returns the boundary work: that of the external
+    /// (penalty) forces and of a sliding wall's reaction `R` on free particles,
+    /// `(dt/2) v_bar . (F_ext + R)` with `v_bar = v + (dt/4) (F + R)/m` the kick's mean
+    /// velocity, and that of the prescribed particles, `-(dt/2) sum_prescribed v . (F - F_ext)`.
+    /// The reaction on a held particle is normal to its velocity and does no work.
     fn half_kick(&mut self, dt: f64) -> f64 {
+        // The sliding faces' forces (few particles; this also updates their held flags).
+        let mut face = self.face.map(|id| std::mem::take(self.state.fields.get_mut(id)));
+        let w = self.half_kick_with(dt, face.as_deref_mut());
+        if let (Some(id), Some(f)) = (self.face, face) {
+            *self.state.fields.get_mut(id) = f;
+        }
+        w
+    }
+
+    fn half_kick_with(&mut self, dt: f64, face: Option<&mut [packages::sliding::Face<D>]>) -> f64 {
         let f_ext = self.plan.packages.iter().find_map(|p| p.external_force());
         let pres = self.prescribed.map(|id| &self.state.fields.get(id)[..]);
-        let held = self.held.map(|id| &self.state.fields.get(id)[..]);
+        let free = |i: usize| pres.is_none_or(|pr| pr[i].is_none());
+        let axi = self.config.geometry == Geometry::Axisymmetric;
+        // (particle, applied force, the wall normal it is held along)
+        let mut acting: Vec<(usize, Vect<D>, Option<Vect<D>>)> = Vec::new();
+        if let Some(face) = face {
+            for (i, f) in face.iter_mut().enumerate() {
+                if f.is_some() && free(i) {
+                    let l = packages::penalty::spacing_of(&self.state, i, axi);
+                    let p = &self.state.particles;
+                    let a =
+                        packages::sliding::acting_force(f, &p.x[i], l, p.m[i], &p.v[i], self.force[i], dt);
+                    if a != self.force[i] {
+                        acting.push((i, a, f.filter(|h| h.2).map(|h| h.0)));
+                    }
+                }
+            }
+        }
         let p = &mut self.state.particles;
         let force = &self.force;
-        let free = |i: usize| pres.is_none_or(|pr| pr[i].is_none());
-        let acting = |i: usize| match held.and_then(|h| h[i]) {
-            Some(n) => packages::sliding::tangential(force[i], &n),
-            None => force[i],
-        };
         let mut w_ext = 0.0;
         if let Some(fe) = f_ext {
             for i in 0..p.len() {
                 if free(i) && fe[i] != Vect::<D>::zeros() {
-                    let vbar = p.v[i] + acting(i) * (0.25 * dt / p.m[i]);
+                    let vbar = p.v[i] + force[i] * (0.25 * dt / p.m[i]);
                     w_ext += 0.5 * dt * vbar.dot(&fe[i]);
                 }
             }
         }
+        // A face particle's reaction `a - F`: its work over the kick's mean velocity, and its
+        // own f_ext term (booked above with the force alone) taken at that velocity too.
+        for &(i, a, _) in &acting {
+            let fe = f_ext.map_or_else(Vect::<D>::zeros, |f| f[i]);
+            let vbar = p.v[i] + a * (0.25 * dt / p.m[i]);
+            let old = p.v[i] + force[i] * (0.25 * dt / p.m[i]);
+            w_ext += 0.5 * dt * (vbar.dot(&(a - force[i] + fe)) - old.dot(&fe));
+        }
+        let va: Vec<Vect<D>> = acting.iter().map(|&(i, _, _)| p.v[i]).collect();
         p.v.par_iter_mut().zip(&p.m).enumerate().for_each(|(i, (v, m))| {
             if free(i) {
-                *v += acting(i) * (0.5 * dt / m);
+                *v += force[i] * (0.5 * dt / m);
             }
         });
+        for (&(i, a, held), v0) in acting.iter().zip(&va) {
+            p.v[i] = v0 + a * (0.5 * dt / p.m[i]);
+            if let Some(n) = held {
+                // The stopping force leaves round-off along n; a held particle has none.
+                p.v[i] = packages::sliding::tangential(p.v[i], &n);
+            }
+        }
         match pres {
             Some(pr) => {
                 let mut w = w_ext;

@@ -144,12 +144,13 @@ fn rz_taylor_bar_conserves_energy_to_round_off() {
     }
 }
 
-/// The same bar on a sliding wall (METHOD.md §11.3): the contact face is held on the wall
-/// (its particles keep their height and zero axial velocity from the start) and slides out
-/// along it, and the energy budget still closes to round-off (the hold books no boundary
-/// work).
+/// The same bar on a sliding wall (METHOD.md §11.3): the energy budget still closes to
+/// round-off with the wall's reaction booked, face particles that would separate are held
+/// (zero axial velocity, at their height when caught) while they slide out along the wall,
+/// and no face particle leaves the penalty's reach.
 #[test]
 fn rz_bar_on_a_sliding_wall_keeps_its_face_on_the_wall() {
+    use crate::solver::packages::sliding::{is_held, Face, SLIDING_FACE};
     let mat = material::copper_taylor();
     let dx = 0.4e-3;
     let p = cylinder(
@@ -160,11 +161,6 @@ fn rz_bar_on_a_sliding_wall_keeps_its_face_on_the_wall() {
         |_, _| mat.rho0,
         |_, _| Vect::<2>::new(0.0, -227.0),
     );
-    let face: Vec<u32> = (0..p.len())
-        .filter(|&i| p.x[i][1] < dx)
-        .map(|i| p.id[i])
-        .collect();
-    assert_eq!(face.len(), 8);
     let cfg = SolverConfig {
         viscosity: Some(Viscosity {
             linear: 0.5,
@@ -181,30 +177,46 @@ fn rz_bar_on_a_sliding_wall_keeps_its_face_on_the_wall() {
         .with_walls(vec![wall])
         .unwrap();
     assert!(s.plan.has("sliding"));
+    let face_of = |s: &Solver<2>| s.state.fields.values::<Face<2>>(SLIDING_FACE).unwrap().clone();
+    assert_eq!(face_of(&s).iter().filter(|f| f.is_some()).count(), 8);
     let d0 = s.diagnostics();
     let mut worst: f64 = 0.0;
-    for _ in 0..300 {
+    // Height of each particle when it was caught (by id).
+    let mut caught: std::collections::HashMap<u32, f64> = Default::default();
+    let mut face_top: f64 = 0.0;
+    for _ in 0..600 {
         s.step().unwrap();
         let d = s.diagnostics();
         worst = worst.max((d.total - d0.total).abs() / d0.kinetic);
+        let st = &s.state.particles;
+        for (i, f) in face_of(&s).iter().enumerate() {
+            if f.is_some() {
+                face_top = face_top.max(st.x[i][1]);
+            }
+            if is_held(f) {
+                let z = *caught.entry(st.id[i]).or_insert(st.x[i][1]);
+                assert_eq!(st.x[i][1], z, "held particle {} moved off its height", st.id[i]);
+                assert_eq!(st.v[i][1], 0.0);
+            }
+        }
     }
     let d = s.diagnostics();
+    eprintln!(
+        "sliding: energy error {worst:.2e}, held {} of 8, face top {:.3} dx, boundary work {:.3e} of K0 {:.3e}",
+        caught.len(),
+        face_top / dx,
+        s.state.boundary_work,
+        d0.kinetic
+    );
     assert!(worst < 1e-12, "energy error {worst:e}");
     assert!(d.eps_p_max > 0.1 && d.kinetic < 0.9 * d0.kinetic);
-    // The boundary work is only the penalty's on particles that fold onto the wall later:
-    // the hold itself books none.
-    assert!(
-        s.state.boundary_work.abs() < 0.01 * d0.kinetic,
-        "{}",
-        s.state.boundary_work
-    );
+    assert!(!caught.is_empty(), "no face particle was held");
+    assert!(face_top < 0.75 * dx, "the face lifted to {} dx", face_top / dx);
     let st = &s.state.particles;
-    let held: Vec<usize> = (0..st.len()).filter(|&i| face.contains(&st.id[i])).collect();
-    for &i in &held {
-        assert_eq!(st.x[i][1], 0.5 * dx, "held particle {} left the wall", st.id[i]);
-        assert_eq!(st.v[i][1], 0.0);
-    }
-    let r_face = held.iter().map(|&i| st.x[i][0]).fold(0.0, f64::max);
+    let r_face = (0..st.len())
+        .filter(|&i| face_of(&s)[i].is_some())
+        .map(|i| st.x[i][0])
+        .fold(0.0, f64::max);
     assert!(r_face > 9.0 * dx, "the face did not slide out: r = {r_face}");
 }
 

@@ -50,7 +50,7 @@ impl<const D: usize> Penalties<D> {
 
 /// Particle spacing `l = V^(1/D)`, `V = m / rho`; in RZ `l = (V / r)^(1/2)`, from the
 /// meridional area of the per-radian volume.
-pub(super) fn spacing_of<const D: usize>(state: &State<D>, i: usize, axisymmetric: bool) -> f64 {
+pub(crate) fn spacing_of<const D: usize>(state: &State<D>, i: usize, axisymmetric: bool) -> f64 {
     let p = &state.particles;
     let v = p.m[i] / p.rho[i];
     if axisymmetric {
@@ -137,7 +137,7 @@ impl<const D: usize> Package<D> for Penalties<D> {
         if !self.walls.is_empty() {
             let held = state
                 .fields
-                .values::<Option<Vect<D>>>(super::sliding::HELD_NORMAL)
+                .values::<super::sliding::Face<D>>(super::sliding::SLIDING_FACE)
                 .map_or(&[][..], |h| &h[..]);
             e += contact::add_wall_penalty(
                 &self.walls,

@@ -1,70 +1,71 @@
-//! Particles held on a sliding wall (METHOD.md §11.3): the frictionless `u_n = 0` contact
-//! face of the finite-element Taylor references. The particles that start within one spacing
-//! of a wall declared `kind = "sliding"` keep zero velocity along its normal for the whole
-//! run and slide freely along it; they never separate from it. The kick drops the normal part
-//! of their force (the wall's reaction). Since their velocity has no normal part, that
-//! reaction does no work and the compatible energy identity holds with no boundary work
-//! (METHOD.md §11.4).
+//! Particles held on a sliding wall (METHOD.md §11.3): the frictionless, non-separating
+//! contact face of the finite-element Taylor references. The particles that start within one
+//! spacing of a wall declared `kind = "sliding"` are its face. Each feels the wall's penalty
+//! like any particle until it would separate: the first half kick that would leave it moving
+//! away from the wall while it is beyond the penalty's reach (`d >= l/2`) stops its normal
+//! motion instead, and from then on it is held there: zero velocity along the normal, free
+//! motion along the wall, no separation and no penalty. The kick applies the wall's reaction
+//! as a force (`Solver::half_kick`), so the compatible energy identity holds and the
+//! reaction's work is booked as boundary work: zero for a held particle, whose velocity has
+//! no normal part, and the last normal kinetic energy at the capture.
 
 use super::penalty::spacing_of;
 use super::Package;
 use crate::contact::Wall;
 use crate::linalg::Vect;
-use crate::solver::fields::{FieldId, FieldRegistry};
+use crate::solver::fields::FieldId;
 use crate::solver::State;
 
-/// Name of the held-normal field (`Some(n)`: held on the wall of normal `n`).
-pub const HELD_NORMAL: &str = "held_normal";
+/// Name of the face field: `Some((n, n . p, held))` for a face particle of the wall of normal
+/// `n` through the point `p`.
+pub const SLIDING_FACE: &str = "sliding_face";
 
-/// The sliding-wall package: the kick keeps the held particles on their wall.
+/// A face particle's wall (normal and offset `n . p`) and whether it is held yet.
+pub type Face<const D: usize> = Option<(Vect<D>, f64, bool)>;
+
+/// The sliding-wall package: the kick holds the face particles on their wall.
 pub struct Sliding<const D: usize> {
     count: usize,
     _d: std::marker::PhantomData<Vect<D>>,
 }
 
 impl<const D: usize> Sliding<D> {
-    /// Hold on each sliding wall the particles closer to it than their spacing `l`
-    /// (`l = V^(1/D)`, in RZ from the meridional area `V / r`), set their normal velocity to
-    /// zero and register the field; `None` if no particle is held.
-    pub fn hold(state: &mut State<D>, walls: &[Wall<D>], axisymmetric: bool) -> Option<Self> {
+    /// Mark as face particles of each sliding wall those closer to it than their spacing `l`
+    /// (`l = V^(1/D)`, in RZ from the meridional area `V / r`) and register the field;
+    /// `None` if no particle is on a face.
+    pub fn mark(state: &mut State<D>, walls: &[Wall<D>], axisymmetric: bool) -> Option<Self> {
         let n = state.particles.len();
-        let mut held: Vec<Option<Vect<D>>> = vec![None; n];
+        let mut face: Vec<Face<D>> = vec![None; n];
         for w in walls.iter().filter(|w| w.sliding) {
             let normal = w.normal.normalize();
-            for (i, h) in held.iter_mut().enumerate() {
+            for (i, f) in face.iter_mut().enumerate() {
                 let d = (state.particles.x[i] - w.point).dot(&normal);
-                if h.is_none() && d < spacing_of(state, i, axisymmetric) {
-                    *h = Some(normal);
+                if f.is_none() && d < spacing_of(state, i, axisymmetric) {
+                    *f = Some((normal, normal.dot(&w.point), false));
                 }
             }
         }
-        let count = held.iter().filter(|h| h.is_some()).count();
+        let count = face.iter().filter(|f| f.is_some()).count();
         if count == 0 {
             return None;
         }
-        for (v, h) in state.particles.v.iter_mut().zip(&held) {
-            if let Some(nrm) = h {
-                *v = tangential(*v, nrm);
-            }
-        }
-        register(&mut state.fields, held);
+        state.fields.register(SLIDING_FACE, "sliding", || face);
         Some(Self {
             count,
             _d: std::marker::PhantomData,
         })
     }
 
-    /// The field, if the state has held particles.
-    pub fn field(state: &State<D>) -> Option<FieldId<Option<Vect<D>>>> {
-        state.fields.find(HELD_NORMAL)
+    /// The field, if the state has face particles.
+    pub fn field(state: &State<D>) -> Option<FieldId<Face<D>>> {
+        state.fields.find(SLIDING_FACE)
     }
 }
 
-fn register<const D: usize>(
-    fields: &mut FieldRegistry,
-    held: Vec<Option<Vect<D>>>,
-) -> FieldId<Option<Vect<D>>> {
-    fields.register(HELD_NORMAL, "sliding", || held)
+/// True if face particle `f` is held on its wall.
+#[inline]
+pub fn is_held<const D: usize>(f: &Face<D>) -> bool {
+    matches!(f, Some((_, _, true)))
 }
 
 /// The part of `f` along the wall of unit normal `n`: `f - (f . n) n`.
@@ -73,13 +74,40 @@ pub fn tangential<const D: usize>(f: Vect<D>, n: &Vect<D>) -> Vect<D> {
     f - n * f.dot(n)
 }
 
+/// The force a half kick of length `dt/2` applies to a face particle (position `x`, spacing
+/// `l`, mass `m`, velocity `v`, force `f`): `f` itself while it is free, unless the kick would
+/// leave it moving away from the wall beyond the penalty's reach (`d >= l/2`: it would
+/// separate); then, and once held, the tangential part of `f` plus the normal force that
+/// stops its normal motion in this kick, `-(2 m / dt) (v . n) n` (zero once held). Marks the
+/// particle held.
+#[inline]
+pub fn acting_force<const D: usize>(
+    face: &mut Face<D>,
+    x: &Vect<D>,
+    l: f64,
+    m: f64,
+    v: &Vect<D>,
+    f: Vect<D>,
+    dt: f64,
+) -> Vect<D> {
+    let Some((n, offset, held)) = face else { return f };
+    if !*held && ((v + f * (0.5 * dt / m)).dot(n) <= 0.0 || x.dot(n) - *offset < 0.5 * l) {
+        return f;
+    }
+    *held = true;
+    tangential(f, n) - *n * (2.0 * m * v.dot(n) / dt)
+}
+
 impl<const D: usize> Package<D> for Sliding<D> {
     fn name(&self) -> &'static str {
         "sliding"
     }
 
     fn summary(&self) -> String {
-        format!("{} particles held on sliding wall(s)", self.count)
+        format!(
+            "{} face particles held on sliding wall(s) if they would separate",
+            self.count
+        )
     }
 }
 
@@ -94,5 +122,32 @@ mod tests {
         let t = tangential(f, &n);
         assert!(t.dot(&n).abs() < 1e-15);
         assert!((t + n * f.dot(&n) - f).norm() < 1e-15);
+    }
+
+    /// A face particle keeps its force while it approaches the wall, and while it moves away
+    /// within the penalty's reach; the kick that would carry it away beyond the reach stops
+    /// its normal motion exactly and holds it, and a held particle keeps zero normal velocity
+    /// under any force.
+    #[test]
+    fn face_particle_is_held_when_it_would_separate() {
+        let n = Vect::<2>::new(0.0, 1.0);
+        let mut face: Face<2> = Some((n, 1.0, false)); // the wall y = 1
+        let (l, m, dt) = (0.2, 2.0, 0.1);
+        let v = Vect::<2>::new(1.0, -3.0);
+        let inside = Vect::<2>::new(0.0, 1.05);
+        let outside = Vect::<2>::new(0.0, 1.1);
+        let weak = Vect::<2>::new(0.5, 10.0); // v_n after the kick: -3 + 0.25 < 0
+        let strong = Vect::<2>::new(0.5, 200.0); // turns it round: v_n after the kick 2
+        assert_eq!(acting_force(&mut face, &outside, l, m, &v, weak, dt), weak);
+        assert_eq!(acting_force(&mut face, &inside, l, m, &v, strong, dt), strong);
+        assert!(!is_held(&face));
+        let f = acting_force(&mut face, &outside, l, m, &v, strong, dt);
+        assert!(is_held(&face));
+        let vb = v + f * (0.5 * dt / m);
+        assert!(vb.dot(&n).abs() < 1e-15 && (vb[0] - (1.0 + 0.5 * 0.5 * dt / m)).abs() < 1e-15);
+        let f = acting_force(&mut face, &outside, l, m, &vb, Vect::<2>::new(-1.0, -50.0), dt);
+        assert_eq!((vb + f * (0.5 * dt / m)).dot(&n), 0.0);
+        let mut none: Face<2> = None;
+        assert_eq!(acting_force(&mut none, &outside, l, m, &v, strong, dt), strong);
     }
 }
