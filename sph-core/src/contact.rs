@@ -13,7 +13,7 @@
 //! * A rigid frictionless wall (Taylor anvil): particles closer than `l/2` to the plane feel
 //!   `U = k/2 (l/2 - d)^2` along its normal, `k = kappa rho c^2 l^(D-2)`. A *sliding* wall
 //!   (METHOD.md §11.3) also holds the particles that start within one spacing of it (the
-//!   contact face) on the plane when they would separate from it: from then on their normal
+//!   contact face) where they are when they would separate from it: from then on their normal
 //!   velocity is zero, they slide freely along it and never separate
 //!   (`solver/packages/sliding.rs`).
 //!
@@ -37,9 +37,9 @@ pub struct Wall<const D: usize> {
     pub point: Vect<D>,
     /// Unit normal pointing into the material side.
     pub normal: Vect<D>,
-    /// Hold the particles that start within one spacing of the plane on it once they would
-    /// separate (zero normal velocity, free tangential motion); the penalty acts on the
-    /// others, and on these until then (METHOD.md §11.3).
+    /// Hold the particles that start within one spacing of the plane where they are once they
+    /// would separate from it (zero normal velocity, free tangential motion); the penalty
+    /// acts on the others, and on these until then (METHOD.md §11.3).
     pub sliding: bool,
 }
 
@@ -121,20 +121,21 @@ pub fn add_pair_penalty<const D: usize>(
     energy
 }
 
-/// Add the wall penalty forces to `force` on the particles not held on a sliding wall
-/// (`face[i]` held; an empty slice holds none); returns the stored potential energy.
+/// Add the wall penalty forces to `force`, except where `held(i, k)` says particle `i` is
+/// held on wall `k` (a sliding wall's face, `solver/packages/sliding.rs`); returns the stored
+/// potential energy.
 pub fn add_wall_penalty<const D: usize>(
     walls: &[Wall<D>],
     x: &[Vect<D>],
     spacing: &[f64],
     k: &[f64],
-    face: &[Option<(Vect<D>, f64, bool)>],
+    held: impl Fn(usize, usize) -> bool,
     force: &mut [Vect<D>],
 ) -> f64 {
     let mut energy = 0.0;
-    for w in walls {
+    for (wk, w) in walls.iter().enumerate() {
         for i in 0..x.len() {
-            if matches!(face.get(i), Some(Some((_, _, true)))) {
+            if held(i, wk) {
                 continue;
             }
             let d = (x[i] - w.point).dot(&w.normal);

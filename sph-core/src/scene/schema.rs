@@ -336,8 +336,8 @@ pub struct Wall {
     /// may start behind the wall; the normal must be perpendicular to periodic axes.
     pub normal: Vec<f64>,
     /// `kind = "sliding"` (default `"penalty"`): the particles that start within one spacing
-    /// of the plane (the contact face) are held on it once they would separate from it
-    /// (zero normal velocity from then on, free sliding along it, no penalty): a
+    /// of the plane (the contact face) are held where they are once they would separate
+    /// from it (zero normal velocity from then on, free sliding along it, no penalty): a
     /// non-separating frictionless face (METHOD.md §11.3). The penalty acts on every other
     /// particle, and on the face until then.
     pub sliding: bool,

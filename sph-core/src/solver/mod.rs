@@ -267,7 +267,6 @@ impl<const D: usize> Solver<D> {
             p.register(&mut state, &materials, &domain);
         }
         let prescribed = packages::prescribed::Prescribed::field(&state);
-        let face = packages::sliding::Sliding::field(&state);
         let skin = config.neighbour_skin;
         let fixed = matches!(config.smoothing, SmoothingModel::ConstantScalar);
         let mut solver = Self {
@@ -301,7 +300,7 @@ impl<const D: usize> Solver<D> {
             v_half: Vec::new(),
             had_neighbours: vec![],
             prescribed,
-            face,
+            face: None,
             dt0: None,
             dt_last: 0.0,
             fallbacks_total: 0,
@@ -640,7 +639,7 @@ impl<const D: usize> Solver<D> {
                     let a =
                         packages::sliding::acting_force(f, &p.x[i], l, p.m[i], &p.v[i], self.force[i], dt);
                     if a != self.force[i] {
-                        acting.push((i, a, f.filter(|h| h.2).map(|h| h.0)));
+                        acting.push((i, a, f.filter(|h| h.held).map(|h| h.normal)));
                     }
                 }
             }

@@ -147,7 +147,7 @@ fn rz_taylor_bar_conserves_energy_to_round_off() {
 /// The same bar on a sliding wall (METHOD.md §11.3): the energy budget still closes to
 /// round-off with the wall's reaction booked, face particles that would separate are held
 /// (zero axial velocity, at their height when caught) while they slide out along the wall,
-/// and no face particle leaves the penalty's reach.
+/// and the face stays within a quarter spacing of the penalty's reach.
 #[test]
 fn rz_bar_on_a_sliding_wall_keeps_its_face_on_the_wall() {
     use crate::solver::packages::sliding::{is_held, Face, SLIDING_FACE};

@@ -139,9 +139,21 @@ fn restart_is_bit_identical_to_the_uninterrupted_run() {
                 let d = a.diagnostics();
                 assert!(d.eps_p_max > 0.0, "{what}: the run is plastic");
                 if what.contains("sliding") {
+                    use crate::solver::packages::sliding::{is_held, Face, SLIDING_FACE};
+                    let held = |s: &Solver<2>| {
+                        let f = s.state.fields.values::<Face<2>>(SLIDING_FACE).unwrap();
+                        f.iter().filter(|f| is_held(f)).count()
+                    };
+                    // Some are caught after the checkpoint, so the restored run catches too.
+                    let mut c = solver(text);
+                    while c.state.step < 9 {
+                        c.step().unwrap();
+                    }
                     assert!(
-                        a.plan.has("sliding") && b.plan.has("sliding"),
-                        "{what}: face held"
+                        held(&c) < held(&a),
+                        "{what}: {} held at 9, {} at the end",
+                        held(&c),
+                        held(&a)
                     );
                 }
                 if what.starts_with("hourglass") {

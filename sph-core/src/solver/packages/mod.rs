@@ -17,7 +17,7 @@
 //! | [`hourglass::Hourglass`] | reference pair data | forces, power, heating |
 //! | [`penalty::Penalties`] | contact pairs, wall list, external force | forces, boundary work |
 //! | [`prescribed::Prescribed`] | `prescribed_velocity` (state) | kick mask, boundary work |
-//! | [`sliding::Sliding`] | `held_normal` (state) | kick projection (sliding walls) |
+//! | [`sliding::Sliding`] | `sliding_face` (state) | kick force of a sliding wall's face |
 
 pub mod eos;
 pub mod hourglass;

@@ -135,7 +135,7 @@ impl<const D: usize> Package<D> for Penalties<D> {
             );
         }
         if !self.walls.is_empty() {
-            let held = state
+            let face = state
                 .fields
                 .values::<super::sliding::Face<D>>(super::sliding::SLIDING_FACE)
                 .map_or(&[][..], |h| &h[..]);
@@ -144,7 +144,7 @@ impl<const D: usize> Package<D> for Penalties<D> {
                 &p.x,
                 &self.spacing,
                 &self.stiffness,
-                held,
+                |i, k| face.get(i).is_some_and(|f| super::sliding::held_on(f, k)),
                 &mut self.f_ext,
             );
         }

@@ -3,8 +3,9 @@
 //! spacing of a wall declared `kind = "sliding"` are its face. Each feels the wall's penalty
 //! like any particle until it would separate: the first half kick that would leave it moving
 //! away from the wall while it is beyond the penalty's reach (`d >= l/2`) stops its normal
-//! motion instead, and from then on it is held there: zero velocity along the normal, free
-//! motion along the wall, no separation and no penalty. The kick applies the wall's reaction
+//! motion instead, and from then on it is held at that distance: zero velocity along the
+//! normal, free motion along the wall, no separation and no penalty from that wall (other
+//! walls still push it). The kick applies the wall's reaction
 //! as a force (`Solver::half_kick`), so the compatible energy identity holds and the
 //! reaction's work is booked as boundary work: zero for a held particle, whose velocity has
 //! no normal part, and the last normal kinetic energy at the capture.
@@ -16,12 +17,24 @@ use crate::linalg::Vect;
 use crate::solver::fields::FieldId;
 use crate::solver::State;
 
-/// Name of the face field: `Some((n, n . p, held))` for a face particle of the wall of normal
-/// `n` through the point `p`.
+/// Name of the face field (`Some` for a face particle).
 pub const SLIDING_FACE: &str = "sliding_face";
 
-/// A face particle's wall (normal and offset `n . p`) and whether it is held yet.
-pub type Face<const D: usize> = Option<(Vect<D>, f64, bool)>;
+/// A face particle's wall and whether it is held on it yet.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FaceParticle<const D: usize> {
+    /// Index of the wall in the solver's wall list.
+    pub wall: u32,
+    /// The wall's unit normal.
+    pub normal: Vect<D>,
+    /// A point of the wall.
+    pub point: Vect<D>,
+    /// Held: no normal motion, no penalty from this wall.
+    pub held: bool,
+}
+
+/// Per particle: its sliding wall, if it is on a face.
+pub type Face<const D: usize> = Option<FaceParticle<D>>;
 
 /// The sliding-wall package: the kick holds the face particles on their wall.
 pub struct Sliding<const D: usize> {
@@ -31,17 +44,24 @@ pub struct Sliding<const D: usize> {
 
 impl<const D: usize> Sliding<D> {
     /// Mark as face particles of each sliding wall those closer to it than their spacing `l`
-    /// (`l = V^(1/D)`, in RZ from the meridional area `V / r`) and register the field;
+    /// (`l = V^(1/D)`, in RZ from the meridional area `V / r`; a particle near two sliding
+    /// walls belongs to the first) and register the field (replacing an earlier marking);
     /// `None` if no particle is on a face.
     pub fn mark(state: &mut State<D>, walls: &[Wall<D>], axisymmetric: bool) -> Option<Self> {
         let n = state.particles.len();
         let mut face: Vec<Face<D>> = vec![None; n];
-        for w in walls.iter().filter(|w| w.sliding) {
+        for (k, w) in walls.iter().enumerate().filter(|(_, w)| w.sliding) {
             let normal = w.normal.normalize();
             for (i, f) in face.iter_mut().enumerate() {
-                let d = (state.particles.x[i] - w.point).dot(&normal);
-                if f.is_none() && d < spacing_of(state, i, axisymmetric) {
-                    *f = Some((normal, normal.dot(&w.point), false));
+                if f.is_none()
+                    && distance(&state.particles.x[i], &w.point, &normal) < spacing_of(state, i, axisymmetric)
+                {
+                    *f = Some(FaceParticle {
+                        wall: k as u32,
+                        normal,
+                        point: w.point,
+                        held: false,
+                    });
                 }
             }
         }
@@ -49,7 +69,12 @@ impl<const D: usize> Sliding<D> {
         if count == 0 {
             return None;
         }
-        state.fields.register(SLIDING_FACE, "sliding", || face);
+        match state.fields.find::<Face<D>>(SLIDING_FACE) {
+            Some(id) => *state.fields.get_mut(id) = face,
+            None => {
+                state.fields.register(SLIDING_FACE, "sliding", || face);
+            }
+        }
         Some(Self {
             count,
             _d: std::marker::PhantomData,
@@ -65,7 +90,20 @@ impl<const D: usize> Sliding<D> {
 /// True if face particle `f` is held on its wall.
 #[inline]
 pub fn is_held<const D: usize>(f: &Face<D>) -> bool {
-    matches!(f, Some((_, _, true)))
+    f.is_some_and(|f| f.held)
+}
+
+/// True if particle face `f` is held on wall `k` (which then exerts no penalty on it).
+#[inline]
+pub fn held_on<const D: usize>(f: &Face<D>, k: usize) -> bool {
+    f.is_some_and(|f| f.held && f.wall as usize == k)
+}
+
+/// Distance of `x` from the plane through `point` with unit normal `n`, as the wall penalty
+/// measures it (`crate::contact::add_wall_penalty`).
+#[inline]
+pub fn distance<const D: usize>(x: &Vect<D>, point: &Vect<D>, n: &Vect<D>) -> f64 {
+    (x - point).dot(n)
 }
 
 /// The part of `f` along the wall of unit normal `n`: `f - (f . n) n`.
@@ -90,12 +128,13 @@ pub fn acting_force<const D: usize>(
     f: Vect<D>,
     dt: f64,
 ) -> Vect<D> {
-    let Some((n, offset, held)) = face else { return f };
-    if !*held && ((v + f * (0.5 * dt / m)).dot(n) <= 0.0 || x.dot(n) - *offset < 0.5 * l) {
+    let Some(fp) = face else { return f };
+    let n = fp.normal;
+    if !fp.held && ((v + f * (0.5 * dt / m)).dot(&n) <= 0.0 || distance(x, &fp.point, &n) < 0.5 * l) {
         return f;
     }
-    *held = true;
-    tangential(f, n) - *n * (2.0 * m * v.dot(n) / dt)
+    fp.held = true;
+    tangential(f, &n) - n * (2.0 * m * v.dot(&n) / dt)
 }
 
 impl<const D: usize> Package<D> for Sliding<D> {
@@ -131,7 +170,12 @@ mod tests {
     #[test]
     fn face_particle_is_held_when_it_would_separate() {
         let n = Vect::<2>::new(0.0, 1.0);
-        let mut face: Face<2> = Some((n, 1.0, false)); // the wall y = 1
+        let mut face: Face<2> = Some(FaceParticle {
+            wall: 0,
+            normal: n,
+            point: Vect::<2>::new(0.0, 1.0),
+            held: false,
+        }); // the wall y = 1
         let (l, m, dt) = (0.2, 2.0, 0.1);
         let v = Vect::<2>::new(1.0, -3.0);
         let inside = Vect::<2>::new(0.0, 1.05);
@@ -142,7 +186,7 @@ mod tests {
         assert_eq!(acting_force(&mut face, &inside, l, m, &v, strong, dt), strong);
         assert!(!is_held(&face));
         let f = acting_force(&mut face, &outside, l, m, &v, strong, dt);
-        assert!(is_held(&face));
+        assert!(is_held(&face) && held_on(&face, 0) && !held_on(&face, 1));
         let vb = v + f * (0.5 * dt / m);
         assert!(vb.dot(&n).abs() < 1e-15 && (vb[0] - (1.0 + 0.5 * 0.5 * dt / m)).abs() < 1e-15);
         let f = acting_force(&mut face, &outside, l, m, &vb, Vect::<2>::new(-1.0, -50.0), dt);
