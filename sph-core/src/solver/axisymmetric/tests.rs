@@ -91,37 +91,46 @@ fn rz_hoop_force_is_the_adjoint_of_the_hoop_rate() {
     }
 }
 
+/// Spacing of [`bar_on_wall`]'s bar.
+const BAR_DX: f64 = 0.4e-3;
+
+/// A copper bar (8 x 30 particles, R0 = 3.2 mm) at 227 m/s just above the wall z = 0, with
+/// bulk viscosity, on a penalty or a sliding wall.
+fn bar_on_wall(smoothing: SmoothingModel, sliding: bool) -> Solver<2> {
+    let mat = material::copper_taylor();
+    let p = cylinder(
+        8,
+        30,
+        BAR_DX,
+        &mat,
+        |_, _| mat.rho0,
+        |_, _| Vect::<2>::new(0.0, -227.0),
+    );
+    let cfg = SolverConfig {
+        viscosity: Some(Viscosity {
+            linear: 0.5,
+            quadratic: 1.0,
+        }),
+        ..rz_config(smoothing)
+    };
+    let wall = crate::contact::Wall {
+        point: Vect::<2>::zeros(),
+        normal: Vect::<2>::new(0.0, 1.0),
+        sliding,
+    };
+    solver(p, mat.clone(), Domain::open(), cfg)
+        .with_walls(vec![wall])
+        .unwrap()
+}
+
 /// A plastic cylinder hitting a rigid wall end-on (a small Taylor bar in RZ): kinetic plus
 /// internal energy minus boundary work is conserved to round-off over the run, momentum
 /// along z changes only by the wall's impulse, and the bar really deforms plastically.
 #[test]
 fn rz_taylor_bar_conserves_energy_to_round_off() {
-    let mat = material::copper_taylor();
-    let dx = 0.4e-3;
+    let dx = BAR_DX;
     for smoothing in [SmoothingModel::ConstantScalar, SmoothingModel::Tensor] {
-        let p = cylinder(
-            8,
-            30,
-            dx,
-            &mat,
-            |_, _| mat.rho0,
-            |_, _| Vect::<2>::new(0.0, -227.0),
-        );
-        let cfg = SolverConfig {
-            viscosity: Some(Viscosity {
-                linear: 0.5,
-                quadratic: 1.0,
-            }),
-            ..rz_config(smoothing)
-        };
-        let wall = crate::contact::Wall {
-            point: Vect::<2>::zeros(),
-            normal: Vect::<2>::new(0.0, 1.0),
-            sliding: false,
-        };
-        let mut s = solver(p, mat.clone(), Domain::open(), cfg)
-            .with_walls(vec![wall])
-            .unwrap();
+        let mut s = bar_on_wall(smoothing, false);
         let d0 = s.diagnostics();
         let mut worst: f64 = 0.0;
         for _ in 0..300 {
@@ -151,31 +160,8 @@ fn rz_taylor_bar_conserves_energy_to_round_off() {
 #[test]
 fn rz_bar_on_a_sliding_wall_keeps_its_face_on_the_wall() {
     use crate::solver::packages::sliding::{is_held, Face, SLIDING_FACE};
-    let mat = material::copper_taylor();
-    let dx = 0.4e-3;
-    let p = cylinder(
-        8,
-        30,
-        dx,
-        &mat,
-        |_, _| mat.rho0,
-        |_, _| Vect::<2>::new(0.0, -227.0),
-    );
-    let cfg = SolverConfig {
-        viscosity: Some(Viscosity {
-            linear: 0.5,
-            quadratic: 1.0,
-        }),
-        ..rz_config(SmoothingModel::ConstantScalar)
-    };
-    let wall = crate::contact::Wall {
-        point: Vect::<2>::zeros(),
-        normal: Vect::<2>::new(0.0, 1.0),
-        sliding: true,
-    };
-    let mut s = solver(p, mat.clone(), Domain::open(), cfg)
-        .with_walls(vec![wall])
-        .unwrap();
+    let dx = BAR_DX;
+    let mut s = bar_on_wall(SmoothingModel::ConstantScalar, true);
     assert!(s.plan.has("sliding"));
     let face_of = |s: &Solver<2>| s.state.fields.values::<Face<2>>(SLIDING_FACE).unwrap().clone();
     assert_eq!(face_of(&s).iter().filter(|f| f.is_some()).count(), 8);
